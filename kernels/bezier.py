@@ -1,0 +1,52 @@
+"""Cubic Bézier evaluation and Gauss–Legendre quadrature helpers (``ti.func`` only).
+
+Control points come as an ndarray ``ctrl[n_segments, 4, 3]`` (float64, metres) in Bézier order
+``(start, aux_start, aux_end, end)``; ``i_g`` is a flat (global) segment index.
+"""
+import taichi as ti
+
+vec3 = ti.types.vector(3, ti.f64)
+
+# 8-point Gauss–Legendre nodes on [-1, 1] and their weights.
+GL_NODES = (-0.9602898564975363, -0.7966664774136267, -0.5255324099163290, -0.1834346424956498,
+            0.1834346424956498, 0.5255324099163290, 0.7966664774136267, 0.9602898564975363)
+GL_WEIGHTS = (0.1012285362903763, 0.2223810344533745, 0.3137066458778873, 0.3626837833783620,
+              0.3626837833783620, 0.3137066458778873, 0.2223810344533745, 0.1012285362903763)
+
+
+@ti.func
+def func_control(ctrl: ti.template(), i_g: ti.i32, j: ti.i32) -> vec3:
+    return vec3(ctrl[i_g, j, 0], ctrl[i_g, j, 1], ctrl[i_g, j, 2])
+
+
+@ti.func
+def func_position(p0: vec3, p1: vec3, p2: vec3, p3: vec3, t: ti.f64) -> vec3:
+    u = 1.0 - t
+    return u * u * u * p0 + 3.0 * u * u * t * p1 + 3.0 * u * t * t * p2 + t * t * t * p3
+
+
+@ti.func
+def func_d1(p0: vec3, p1: vec3, p2: vec3, p3: vec3, t: ti.f64) -> vec3:
+    u = 1.0 - t
+    return 3.0 * (u * u * (p1 - p0) + 2.0 * u * t * (p2 - p1) + t * t * (p3 - p2))
+
+
+@ti.func
+def func_d2(p0: vec3, p1: vec3, p2: vec3, p3: vec3, t: ti.f64) -> vec3:
+    return 6.0 * ((1.0 - t) * (p2 - 2.0 * p1 + p0) + t * (p3 - 2.0 * p2 + p1))
+
+
+@ti.func
+def func_speed(p0: vec3, p1: vec3, p2: vec3, p3: vec3, t: ti.f64) -> ti.f64:
+    return func_d1(p0, p1, p2, p3, t).norm()
+
+
+@ti.func
+def func_gl_length(p0: vec3, p1: vec3, p2: vec3, p3: vec3, ta: ti.f64, tb: ti.f64) -> ti.f64:
+    """Arc length of the curve between parameters ``ta`` and ``tb`` (8-point Gauss–Legendre)."""
+    half = 0.5 * (tb - ta)
+    mid = 0.5 * (tb + ta)
+    total = 0.0
+    for q in ti.static(range(8)):
+        total += GL_WEIGHTS[q] * func_speed(p0, p1, p2, p3, mid + half * GL_NODES[q])
+    return total * half

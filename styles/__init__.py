@@ -1,0 +1,1 @@
+"""Bundled coaster styles (TOML), found through importlib.resources."""

@@ -1,0 +1,36 @@
+"""tcoaster: a Taichi-parallel batch roller-coaster simulator and renderer.
+
+Importing the package does not import or initialize Taichi; the first kernel call does
+(see :mod:`tcoaster.runtime`).
+"""
+from __future__ import annotations
+
+from importlib.metadata import PackageNotFoundError, version as _version
+
+from .errors import OptionError, TcoasterError, TrackError, TrackFormatError
+from .geometry import TrackTable, build_table
+from .track import BEHAVIORS, Behavior, Segment, Track
+
+try:
+    __version__ = _version("tcoaster")
+except PackageNotFoundError:  # running from a source tree that is not installed
+    __version__ = "0.1.0"
+
+
+def read_track(path):
+    """Read a track file (thesis ``.coaster`` text format); see :func:`tcoaster.io.read_track`."""
+    from .io import read_track as _read
+
+    return _read(path)
+
+
+def write_track(track, path):
+    """Write a track atomically in the canonical ``.coaster`` format."""
+    from .io import write_track as _write
+
+    return _write(track, path)
+
+
+__all__ = ["BEHAVIORS", "Behavior", "OptionError", "Segment", "TcoasterError", "Track",
+           "TrackError", "TrackFormatError", "TrackTable", "build_table", "read_track",
+           "write_track", "__version__"]

@@ -1,0 +1,1 @@
+"""Bundled tracks (thesis text format), found through importlib.resources."""
