@@ -44,8 +44,9 @@ def func_solve_t(ctrl: ti.template(), arc: ti.template(), i_g: ti.i32, n_interva
                  s_local: ti.f64) -> ti.f64:
     """Curve parameter t where the arc length from the segment start equals ``s_local``.
 
-    Binary search of the arc table, then Newton's method on the 8-point Gauss–Legendre length
-    inside that interval, safeguarded by bisection (the bracket always holds the root).
+    Binary search of the arc table, a cubic Hermite first guess, then Newton's method on the
+    8-point Gauss–Legendre length inside that interval, safeguarded by bisection (the bracket
+    always holds the root).
     """
     p0 = func_control(ctrl, i_g, 0)
     p1 = func_control(ctrl, i_g, 1)
@@ -65,7 +66,19 @@ def func_solve_t(ctrl: ti.template(), arc: ti.template(), i_g: ti.i32, n_interva
     width = arc[i_g, lo_j + 1] - base
     t = ta
     if width > 0.0:
-        t = ta + ti.min(ti.max((s_local - base) / width, 0.0), 1.0) * (tb - ta)
+        # first guess: cubic Hermite interpolation of t(s) with dt/ds = 1 / speed at both ends
+        # (error ~ width^4), so one Newton step usually finishes the job
+        u = ti.min(ti.max((s_local - base) / width, 0.0), 1.0)
+        t = ta + u * (tb - ta)
+        va = func_d1(p0, p1, p2, p3, ta).norm()
+        vb = func_d1(p0, p1, p2, p3, tb).norm()
+        if va > 1e-9 * width * n_intervals and vb > 1e-9 * width * n_intervals:
+            u2 = u * u
+            u3 = u2 * u
+            guess = (2.0 * u3 - 3.0 * u2 + 1.0) * ta + (u3 - 2.0 * u2 + u) * width / va \
+                + (3.0 * u2 - 2.0 * u3) * tb + (u3 - u2) * width / vb
+            if ta <= guess and guess <= tb:
+                t = guess
     lo = ta
     hi = tb
     for _ in range(60):
@@ -84,7 +97,10 @@ def func_solve_t(ctrl: ti.template(), arc: ti.template(), i_g: ti.i32, n_interva
                 t_new = t_newton
         if hi - lo <= 1e-16:
             break
+        step = t_new - t
         t = t_new
+        if ti.abs(step) < 1e-7:
+            break  # quadratic convergence: the error after this step is ~step^2 < 1e-14
     return t
 
 

@@ -35,93 +35,78 @@ def func_orthonormal_up(u: vec3, t: vec3, fallback: vec3) -> vec3:
 
 
 @ti.kernel
-def kernel_reference_frames(position: f64_3d, tangent: f64_3d, n_samples: i32_1d,
-                            up_start: f64_2d, method: ti.i32, ref_up: f64_3d):
-    """Propagate the roll-free up vector along each track (serial in samples, parallel in tracks).
+def kernel_frames(position: f64_3d, tangent: f64_3d, segment: i32_2d, n_samples: i32_1d,
+                  ds: f64_1d, length: f64_1d, up_start: f64_2d, method: ti.i32,
+                  seg_offset: i32_1d, seg_start: f64_1d, seg_length: f64_1d,
+                  roll_before: f64_1d, seg_roll: f64_1d, seg_behavior: i32_1d, up: f64_3d,
+                  binormal: f64_3d, roll: f64_2d, behavior: i32_2d):
+    """Propagate the roll-free up vector along each track, then turn it by the absolute roll.
+
+    Serial in samples (each frame follows from the previous one), parallel over tracks.
 
     Parameters
     ----------
     position, tangent : ndarray[n_tracks, n_samples_max, 3] float64, samples and unit tangents.
+    segment : ndarray[n_tracks, n_samples_max] int32, segment index within the track.
+    n_samples, ds, length : per track ``[n_tracks]``, as in ``kernel_sample``.
     up_start : ndarray[n_tracks, 3] float64, the track's up vector at its start (any length,
         projected onto the plane normal to the first tangent).
     method : 0 = double-reflection rotation-minimizing frame (Wang et al. 2008), 1 = the
         thesis's projection of the previous up vector (thesis 4.1.2, Fig 4.7).
-    ref_up : ndarray[n_tracks, n_samples_max, 3] float64 (out), unit up vectors before roll.
+    seg_start, seg_length, roll_before, seg_roll, seg_behavior : per global segment
+        ``[n_segments_total]``: start distance (m), length (m), roll accumulated before the
+        segment (rad), roll added over it (rad), behaviour id. Roll is interpolated linearly
+        in arc length: ``roll_before + seg_roll * (s - seg_start) / seg_length``.
+    up, binormal : ndarray[n_tracks, n_samples_max, 3] float64 (out), unit vectors,
+        ``binormal = up x tangent``.
+    roll : ndarray[n_tracks, n_samples_max] float64 (out), absolute roll (rad).
+    behavior : ndarray[n_tracks, n_samples_max] int32 (out), behaviour id of the sample.
     """
     for i_k in range(n_samples.shape[0]):
         t_prev = func_load(tangent, i_k, 0)
         x_prev = func_load(position, i_k, 0)
         u = func_orthonormal_up(vec3(up_start[i_k, 0], up_start[i_k, 1], up_start[i_k, 2]),
                                 t_prev, vec3(0.0, 1.0, 0.0))
-        for c in ti.static(range(3)):
-            ref_up[i_k, 0, c] = u[c]
-        for i_s in range(1, n_samples[i_k]):
+        n = n_samples[i_k]
+        for i_s in range(n):
             t_cur = func_load(tangent, i_k, i_s)
-            x_cur = func_load(position, i_k, i_s)
-            u_new = u
-            if method == 0:
-                v1 = x_cur - x_prev
-                c1 = v1.dot(v1)
-                r_l = u
-                t_l = t_prev
-                if c1 > 1e-300:
-                    r_l = u - (2.0 / c1) * v1.dot(u) * v1
-                    t_l = t_prev - (2.0 / c1) * v1.dot(t_prev) * v1
-                v2 = t_cur - t_l
-                c2 = v2.dot(v2)
-                u_new = r_l
-                if c2 > 1e-300:
-                    u_new = r_l - (2.0 / c2) * v2.dot(r_l) * v2
-            else:
-                b = u.cross(t_cur)
-                if b.norm() > 1e-12:
-                    u_new = t_cur.cross(b)
-            u = func_orthonormal_up(u_new, t_cur, u)
-            for c in ti.static(range(3)):
-                ref_up[i_k, i_s, c] = u[c]
+            if i_s > 0:
+                x_cur = func_load(position, i_k, i_s)
+                u_new = u
+                if method == 0:
+                    v1 = x_cur - x_prev
+                    c1 = v1.dot(v1)
+                    r_l = u
+                    t_l = t_prev
+                    if c1 > 1e-300:
+                        r_l = u - (2.0 / c1) * v1.dot(u) * v1
+                        t_l = t_prev - (2.0 / c1) * v1.dot(t_prev) * v1
+                    v2 = t_cur - t_l
+                    c2 = v2.dot(v2)
+                    u_new = r_l
+                    if c2 > 1e-300:
+                        u_new = r_l - (2.0 / c2) * v2.dot(r_l) * v2
+                else:
+                    b = u.cross(t_cur)
+                    if b.norm() > 1e-12:
+                        u_new = t_cur.cross(b)
+                u = func_orthonormal_up(u_new, t_cur, u)
+                x_prev = x_cur
             t_prev = t_cur
-            x_prev = x_cur
-
-
-@ti.kernel
-def kernel_apply_roll(tangent: f64_3d, segment: i32_2d, n_samples: i32_1d,
-                      ds: f64_1d, length: f64_1d, seg_offset: i32_1d, seg_start: f64_1d,
-                      seg_length: f64_1d, roll_before: f64_1d, seg_roll: f64_1d,
-                      seg_behavior: i32_1d, up: f64_3d, binormal: f64_3d, roll: f64_2d,
-                      behavior: i32_2d):
-    """Turn the reference up vectors by the absolute roll and fill per-sample segment data.
-
-    Roll is interpolated linearly in arc length within a segment:
-    ``roll = roll_before[seg] + seg_roll[seg] * (s - seg_start[seg]) / seg_length[seg]`` (rad).
-
-    Parameters
-    ----------
-    seg_start, seg_length, roll_before, seg_roll, seg_behavior : per global segment
-        ``[n_segments_total]``: start distance (m), length (m), roll accumulated before the
-        segment (rad), roll added over it (rad), behaviour id.
-    up : ndarray[n_tracks, n_samples_max, 3] float64 (in: roll-free up from
-        ``kernel_reference_frames``; out: rolled up), unit vectors.
-    binormal : ndarray[n_tracks, n_samples_max, 3] float64 (out), ``up x tangent``.
-    roll : ndarray[n_tracks, n_samples_max] float64 (out), absolute roll (rad).
-    behavior : ndarray[n_tracks, n_samples_max] int32 (out), behaviour id of the sample.
-    """
-    for i_k, i_s in ti.ndrange(n_samples.shape[0], segment.shape[1]):
-        if i_s < n_samples[i_k]:
+            # absolute roll about the tangent (right-hand rule), linear in arc length
             s = i_s * ds[i_k]
-            if i_s == n_samples[i_k] - 1:
+            if i_s == n - 1:
                 s = length[i_k]
             i_g = seg_offset[i_k] + segment[i_k, i_s]
             frac = 0.0
             if seg_length[i_g] > 0.0:
                 frac = ti.min(ti.max((s - seg_start[i_g]) / seg_length[i_g], 0.0), 1.0)
             angle = roll_before[i_g] + seg_roll[i_g] * frac
-            t = func_load(tangent, i_k, i_s)
-            r = func_load(up, i_k, i_s)
-            u = ti.cos(angle) * r + ti.sin(angle) * t.cross(r)
-            u = func_orthonormal_up(u, t, r)
-            b = u.cross(t)
+            rolled = func_orthonormal_up(ti.cos(angle) * u + ti.sin(angle) * t_cur.cross(u),
+                                         t_cur, u)
+            b_out = rolled.cross(t_cur)
             for c in ti.static(range(3)):
-                up[i_k, i_s, c] = u[c]
-                binormal[i_k, i_s, c] = b[c]
+                up[i_k, i_s, c] = rolled[c]
+                binormal[i_k, i_s, c] = b_out[c]
             roll[i_k, i_s] = angle
             behavior[i_k, i_s] = seg_behavior[i_g]

@@ -184,7 +184,8 @@ def sample_counts(length: np.ndarray, ds: float) -> np.ndarray:
 
 
 def _check_options(ds: float, frame_method: str) -> None:
-    if not (isinstance(ds, (int, float)) and math.isfinite(ds) and ds >= MIN_DS):
+    if isinstance(ds, bool) or not isinstance(ds, (int, float, np.integer, np.floating)) or \
+            not (math.isfinite(ds) and ds >= MIN_DS):
         raise OptionError(f"ds: expected a sample spacing >= {MIN_DS} m, found {ds!r}")
     if frame_method not in FRAME_METHODS:
         raise OptionError(f"frame_method: expected one of {', '.join(FRAME_METHODS)}, "
@@ -257,24 +258,20 @@ def build_table(tracks: Track | Sequence[Track], ds: float = 0.05, *,
     curvature = zeros(k_count, s_max, 3)
     arclength.kernel_sample(ctrl, arc_flat, ARC_INTERVALS, offset, starts_flat, n_samples, ds_k,
                             length, segment, param_t, position, tangent, curvature)
-    ref_up = zeros(k_count, s_max, 3)
     method = frames.METHOD_DOUBLE_REFLECTION if frame_method == "rmf" else \
         frames.METHOD_PROJECTION
-    frames.kernel_reference_frames(position, tangent, n_samples, seg["up_start"], method, ref_up)
-
     roll_rad = seg["roll_rad"]
     roll_before = np.zeros(n_total, dtype=np.float64)
     for k in range(k_count):
         a, b = offset[k], offset[k + 1]
         roll_before[a + 1:b] = np.cumsum(roll_rad[a:b])[:-1]
-    up = ref_up  # rolled in place (in/out argument): the roll-free frame is not kept
+    up = zeros(k_count, s_max, 3)
     binormal = zeros(k_count, s_max, 3)
     roll = zeros(k_count, s_max)
     behavior = zeros(k_count, s_max, dtype=np.int32)
-    frames.kernel_apply_roll(tangent, segment, n_samples, ds_k, length, offset,
-                             starts_flat, seg_len, roll_before, roll_rad, seg["behavior"], up,
-                             binormal, roll, behavior)
-
+    frames.kernel_frames(position, tangent, segment, n_samples, ds_k, length, seg["up_start"],
+                         method, offset, starts_flat, seg_len, roll_before, roll_rad,
+                         seg["behavior"], up, binormal, roll, behavior)
     fields = segment_fields(batch, frame_method, ds_k, n_samples, length, offset, starts_flat,
                             seg, arc_flat)
     return TrackTable(**fields, position=position, tangent=tangent, up=up, binormal=binormal,

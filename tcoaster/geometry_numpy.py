@@ -61,6 +61,17 @@ def solve_t(ctrl: np.ndarray, arc: np.ndarray, s_local: np.ndarray) -> np.ndarra
     frac = np.clip(np.divide(s_local - base, width, out=np.zeros_like(base), where=width > 0),
                    0.0, 1.0)
     t = ta + frac * (tb - ta)
+    va = np.linalg.norm(bezier(ctrl, ta, 1), axis=-1)
+    vb = np.linalg.norm(bezier(ctrl, tb, 1), axis=-1)
+    floor = 1e-9 * width * n_int
+    ok = (width > 0) & (va > floor) & (vb > floor)
+    u = frac
+    u2, u3 = u * u, u * u * u
+    with np.errstate(divide="ignore", invalid="ignore"):
+        guess = (2 * u3 - 3 * u2 + 1) * ta + (u3 - 2 * u2 + u) * width / va \
+            + (3 * u2 - 2 * u3) * tb + (u3 - u2) * width / vb
+    ok &= (ta <= guess) & (guess <= tb)
+    t = np.where(ok, guess, t)
     lo, hi = ta.copy(), tb.copy()
     active = np.ones(len(t), dtype=bool)
     tol = 1e-13 * np.maximum(1.0, s_local)
@@ -77,7 +88,9 @@ def solve_t(ctrl: np.ndarray, arc: np.ndarray, s_local: np.ndarray) -> np.ndarra
         ok = (speed > 1e-300) & (lo < newton) & (newton < hi)
         t_new = np.where(ok, newton, 0.5 * (lo + hi))
         active &= (hi - lo) > 1e-16
+        step = t_new - t
         t = np.where(active, t_new, t)
+        active &= np.abs(step) >= 1e-7  # quadratic convergence: error after the step ~step^2
     return t
 
 

@@ -189,10 +189,9 @@ def test_results_are_deterministic():
 
 def test_no_recompilation_for_new_sizes_or_methods():
     build_table(straight(5.0), ds=0.5)
-    kernels = [arclength.kernel_arc_table, arclength.kernel_sample,
-               frames.kernel_reference_frames, frames.kernel_apply_roll]
+    kernels = [arclength.kernel_arc_table, arclength.kernel_sample, frames.kernel_frames]
     counts = [len(k._primal.compiled_kernels) for k in kernels]
-    assert counts == [1, 1, 1, 1]
+    assert counts == [1, 1, 1]
     rng = np.random.default_rng(5)
     build_table([random_track(rng, 9), random_track(rng, 3)], ds=0.07, frame_method="thesis")
     build_table(vertical_loop(30.0), ds=0.003)
