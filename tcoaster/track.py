@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import unicodedata
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Iterable, Sequence
@@ -48,8 +49,20 @@ CHAIN_TOLERANCE_M = 1e-6
 G1_TOLERANCE_DEG = 0.1
 
 
+def _printable(text: str) -> bool:
+    """No control characters and no byte-order mark: what a one-line text file can hold."""
+    return not any(unicodedata.category(c) == "Cc" or c == "\ufeff" for c in text)
+
+
+def _number(value, name: str) -> float:
+    if isinstance(value, (bool, str, bytes)):
+        raise TrackError(f"{name} must be a number", field=name, expected="a number",
+                         found=repr(value))
+    return float(value)
+
+
 def _vec3(value: Iterable[float], name: str) -> Vec3:
-    items = tuple(float(v) for v in value)
+    items = tuple(_number(v, name) for v in value)
     if len(items) != 3:
         raise TrackError(f"{name} must have 3 coordinates, got {len(items)}", field=name,
                          expected="3 coordinates", found=str(len(items)))
@@ -100,7 +113,7 @@ class Behavior:
             if value is None:
                 raise TrackError(f"behaviour {self.kind} needs {name}", field=name,
                                  expected="a number", found="nothing")
-            value = float(value)
+            value = _number(value, name)
             if not math.isfinite(value) or value < 0.0:
                 raise TrackError(f"{name} must be finite and >= 0", field=name,
                                  expected="a finite number >= 0", found=repr(value))
@@ -167,16 +180,17 @@ class Segment:
     def __post_init__(self) -> None:
         for name in ("start", "aux_start", "aux_end", "end"):
             object.__setattr__(self, name, _vec3(getattr(self, name), name))
-        roll = float(self.roll_deg)
+        roll = _number(self.roll_deg, "roll")
         if not math.isfinite(roll):
             raise TrackError("roll must be finite", field="roll", expected="a finite number",
                              found=repr(roll))
         object.__setattr__(self, "roll_deg", roll)
-        if not isinstance(self.draw, str) or not self.draw or any(c.isspace() for c in self.draw):
+        if not isinstance(self.draw, str) or not self.draw or not _printable(self.draw) or \
+                any(c.isspace() or c == "#" for c in self.draw):
             raise TrackError("draw must be one word", field="draw", expected="a name",
                              found=repr(self.draw))
         if self.support is not None:
-            t = float(self.support)
+            t = _number(self.support, "support")
             if not (math.isfinite(t) and 0.0 <= t <= 1.0):
                 raise TrackError("support t must lie in [0, 1]", field="support",
                                  expected="none or t in [0, 1]", found=repr(t))
@@ -255,14 +269,15 @@ class Track:
         object.__setattr__(self, "segments", tuple(self.segments))
         object.__setattr__(self, "closed", bool(self.closed))
         if not isinstance(self.name, str) or "\n" in self.name or "\r" in self.name \
-                or "#" in self.name or not self.name.strip() or self.name != self.name.strip():
+                or "#" in self.name or not _printable(self.name) or not self.name.strip() \
+                or self.name != self.name.strip():
             raise TrackError("name must be one non-empty line without '#' or outer spaces",
                              field="name", expected="a one-line name", found=repr(self.name))
-        if not isinstance(self.style, str) or not self.style or \
+        if not isinstance(self.style, str) or not self.style or not _printable(self.style) or \
                 any(c.isspace() or c == "#" for c in self.style):
             raise TrackError("style must be one word", field="rollerCoasterStyle",
                              expected="a style name", found=repr(self.style))
-        pos = float(self.initial_train_position)
+        pos = _number(self.initial_train_position, "initialTrainPosition")
         if not math.isfinite(pos) or pos < 0.0:
             raise TrackError("initial train position must be finite and >= 0",
                              field="initialTrainPosition", expected="a finite number >= 0",
