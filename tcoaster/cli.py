@@ -1,0 +1,118 @@
+"""The ``tcoaster`` command line: argparse subcommands over the Python API.
+
+Every :class:`~tcoaster.errors.TcoasterError` (and a missing or unreadable file) becomes one line
+on stderr and exit code 2; ``--json`` prints exactly one JSON object on stdout.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from typing import Callable, Sequence
+
+from . import __version__
+from .errors import TcoasterError
+
+EXIT_OK, EXIT_FINDINGS, EXIT_ERROR = 0, 1, 2
+
+
+def _add_arch(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--arch", choices=["cpu", "gpu"], default="cpu",
+                   help="where Taichi kernels run (default cpu; gpu falls back to cpu with a "
+                        "warning when no GPU is present)")
+
+
+def _load(path_or_name: str):
+    from .io import read_track
+    from .resources import resolve_track
+
+    return read_track(resolve_track(path_or_name))
+
+
+def _init(args) -> None:
+    from . import runtime
+
+    runtime.init(args.arch)
+
+
+def cmd_info(args) -> int:
+    """``tcoaster info TRACK``: statistics of a track."""
+    from .geometry import build_table
+    from .info import format_info, track_info
+
+    track = _load(args.track)
+    _init(args)
+    info = track_info(track, build_table(track, ds=args.ds))
+    if args.json:
+        print(json.dumps(info))
+    else:
+        print(format_info(info))
+    return EXIT_OK
+
+
+def cmd_demo(args) -> int:
+    """``tcoaster demo``: the main job on the bundled default track."""
+    from .geometry import build_table
+    from .info import format_info, track_info
+    from .resources import DEFAULT_TRACK
+
+    track = _load(args.track or DEFAULT_TRACK)
+    _init(args)
+    info = track_info(track, build_table(track, ds=0.05))
+    print(f"== tcoaster {__version__} demo: {info['name']}")
+    print(format_info(info))
+    return EXIT_OK
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser with every subcommand."""
+    parser = argparse.ArgumentParser(
+        prog="tcoaster",
+        description="Taichi-parallel batch roller-coaster simulator and renderer. TRACK is a "
+                    ".coaster file or the name of a bundled track (default, loop, straight).")
+    parser.add_argument("--version", action="version", version=f"tcoaster {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+
+    p = sub.add_parser("info", help="print track statistics",
+                       description="Name, open/closed, segments, length (m), bounding box, "
+                                   "heights, max curvature (1/m) and where, max slope (deg), "
+                                   "closing frame mismatch (deg), continuity warnings, "
+                                   "behaviours.")
+    p.add_argument("track", metavar="TRACK")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--ds", type=float, default=0.05, help="sample spacing in m (default 0.05)")
+    _add_arch(p)
+    p.set_defaults(func=cmd_info)
+
+    p = sub.add_parser("demo", help="run the main job on the bundled default track",
+                       description="Prints the default track's info (the demo grows with the "
+                                   "simulator and renderer).")
+    p.add_argument("--track", default=None, help="another TRACK instead of the default")
+    _add_arch(p)
+    p.set_defaults(func=cmd_demo)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``tcoaster`` console script; returns the exit code."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return EXIT_ERROR
+    func: Callable = args.func
+    try:
+        return int(func(args) or 0)
+    except TcoasterError as err:
+        print(f"tcoaster: error: {err}", file=sys.stderr)
+    except (FileNotFoundError, IsADirectoryError, PermissionError) as err:
+        name = err.filename if err.filename is not None else ""
+        print(f"tcoaster: error: {name}: {err.strerror or err}", file=sys.stderr)
+    except KeyboardInterrupt:
+        print("tcoaster: interrupted", file=sys.stderr)
+        return 130
+    return EXIT_ERROR
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

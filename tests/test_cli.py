@@ -1,0 +1,136 @@
+"""The command line: output, JSON keys, one-line errors with exit code 2."""
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from tcoaster import __version__
+from tcoaster.cli import main
+from tcoaster.io import read_track
+from tcoaster.resources import bundled_tracks
+
+INFO_KEYS = {"name", "closed", "segments", "length_m", "bbox_min", "bbox_max", "min_height_m",
+             "max_height_m", "max_curvature_per_m", "max_slope_deg", "closing_mismatch_deg",
+             "warnings", "behaviors"}
+
+
+def run(capsys, *argv):
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_info_json_of_the_straight_track(capsys):
+    code, out, err = run(capsys, "info", "straight", "--json")
+    assert code == 0 and err == ""
+    info = json.loads(out)
+    assert INFO_KEYS <= set(info)
+    assert info["length_m"] == pytest.approx(100.0, rel=1e-12)
+    assert info["segments"] == 1 and info["closed"] is False
+    assert info["closing_mismatch_deg"] is None
+    assert info["max_curvature_per_m"] == pytest.approx(0.0, abs=1e-9)
+    assert info["bbox_min"] == pytest.approx([0.0, 1.0, 0.0])
+    assert info["bbox_max"] == pytest.approx([100.0, 1.0, 0.0])
+    assert info["max_slope_deg"] == pytest.approx(0.0, abs=1e-9)
+    assert info["behaviors"] == ["track"]
+
+
+def test_info_of_the_loop_reports_its_geometry(capsys):
+    code, out, _ = run(capsys, "info", "loop", "--json")
+    info = json.loads(out)
+    assert code == 0 and info["closed"] is True
+    assert info["min_height_m"] == pytest.approx(1.0, abs=1e-9)
+    assert info["max_height_m"] == pytest.approx(21.0, abs=1e-3)
+    assert info["max_slope_deg"] == pytest.approx(90.0, abs=0.1)
+    assert info["max_curvature_per_m"] == pytest.approx(0.1, rel=0.01)
+    assert abs(info["closing_mismatch_deg"]) < 1e-6
+    assert info["warnings"] == []
+
+
+def test_info_text_and_warnings(capsys, tmp_path):
+    text = (tmp_path / "kink.coaster")
+    text.write_text("Kinked\n\nupVector 0 1 0\ninitialTrainPosition 500\nrollerCoasterStyle default\n"
+                    "seg bezier\n0 1 0 1 1 0 10 1 0 9 1 0 0\ntrack track\nsupport none\n"
+                    "seg bezier\n10 1 0 10 1 1 20 1 5 19 1 5 0\ntrack brake 0.5 3\nsupport 0.5\n")
+    code, out, _ = run(capsys, "info", str(text))
+    assert code == 0
+    assert "name:               Kinked" in out
+    assert "G1 continuity broken at key point 1" in out
+    assert "past the track's end" in out
+    assert "behaviours:         track, brake" in out
+
+
+def test_bundled_tracks_are_found_and_valid():
+    tracks = bundled_tracks()
+    assert {"default", "loop", "straight"} <= set(tracks)
+    default = read_track(tracks["default"])
+    assert default.closed and default.continuity_warnings() == []
+    assert {"station", "lift", "brake"} <= set(default.behaviors_used())
+
+
+def test_default_track_info_meets_the_issue(capsys):
+    code, out, _ = run(capsys, "info", "default", "--json")
+    info = json.loads(out)
+    assert code == 0 and info["warnings"] == []
+    assert info["min_height_m"] > 0.0
+    assert abs(info["closing_mismatch_deg"]) < 0.01
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["info", "no-such-track"], "no such file or bundled track 'no-such-track'"),
+    (["info", "straight", "--ds", "0.0001"], "ds: expected a sample spacing >= 0.001 m"),
+])
+def test_errors_are_one_line_with_exit_2(capsys, argv, needle):
+    code, out, err = run(capsys, *argv)
+    assert code == 2 and out == ""
+    assert err.count("\n") == 1 and needle in err and err.startswith("tcoaster: error: ")
+
+
+def test_malformed_file_error_names_file_line_and_field(capsys, tmp_path):
+    path = tmp_path / "bad.coaster"
+    path.write_text("Bad\n\nupVector 0 1 0\ninitialTrainPosition x\nrollerCoasterStyle default\n")
+    code, _, err = run(capsys, "info", str(path))
+    assert code == 2 and err.count("\n") == 1
+    assert f"{path}:4: initialTrainPosition" in err
+
+
+def test_directory_instead_of_file_is_one_line(capsys, tmp_path):
+    code, _, err = run(capsys, "info", str(tmp_path))
+    assert code == 2 and err.count("\n") == 1 and str(tmp_path) in err
+
+
+def test_version_and_help(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["--version"])
+    assert exc.value.code == 0
+    assert capsys.readouterr().out.strip() == f"tcoaster {__version__}"
+    for argv in (["--help"], ["info", "--help"], ["demo", "--help"]):
+        with pytest.raises(SystemExit) as exc:
+            main(argv)
+        assert exc.value.code == 0
+        assert "usage: tcoaster" in capsys.readouterr().out
+    assert main([]) == 2
+
+
+def test_demo_prints_default_track_info(capsys):
+    code, out, _ = run(capsys, "demo")
+    assert code == 0
+    assert "tcoaster Classic" in out and "length:" in out
+
+
+def test_console_script_with_gpu_falls_back_to_cpu_with_one_warning(tmp_path):
+    # a fresh process (Taichi initializes once per process), through the installed script
+    script = Path(sys.executable).with_name("tcoaster")
+    assert script.exists()
+    proc = subprocess.run([str(script), "info", "straight", "--json", "--arch", "gpu"],
+                          capture_output=True, text=True, cwd=tmp_path, timeout=300)
+    assert proc.returncode == 0
+    assert json.loads(proc.stdout)["length_m"] == pytest.approx(100.0)
+    warnings = [line for line in proc.stderr.splitlines() if line.strip()]
+    gpu_present = not warnings
+    if not gpu_present:
+        assert warnings == ["tcoaster: warning: no gpu device available, running on the CPU"]
