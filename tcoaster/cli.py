@@ -90,6 +90,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--track", default=None, help="another TRACK instead of the default")
     _add_arch(p)
     p.set_defaults(func=cmd_demo)
+
+    from .edit_cli import register as register_edit
+
+    register_edit(sub)
     return parser
 
 
