@@ -92,8 +92,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_demo)
 
     from .edit_cli import register as register_edit
+    from .interchange_cli import register as register_interchange
 
     register_edit(sub)
+    register_interchange(sub, _add_arch)
     return parser
 
 

@@ -1,0 +1,193 @@
+"""``tcoaster export``, ``tcoaster import`` and ``tcoaster validate`` (``docs/interchange.md``).
+
+:func:`register` adds the three subcommands to the main parser's subparsers. Each handler
+returns an exit code: 0 on success (``validate``: clean), 1 when ``validate`` has findings;
+errors are raised as :class:`~tcoaster.errors.TcoasterError` for the CLI's one-line report
+(exit 2).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from typing import Callable
+
+from .errors import OptionError
+
+EXIT_OK, EXIT_FINDINGS = 0, 1
+EXPORT_FORMATS = ("nl2csv",)
+
+
+def _load(path: str):
+    from .io import read_track
+    from .resources import resolve_track
+
+    return read_track(resolve_track(path))
+
+
+def _init(args) -> None:
+    from . import runtime
+
+    runtime.init(getattr(args, "arch", "cpu") or "cpu")
+
+
+def _positive(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive number, found {text!r}") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"expected a positive number, found {text!r}")
+    return value
+
+
+def _non_negative(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number >= 0, found {text!r}") from None
+    if not (math.isfinite(value) and value >= 0):
+        raise argparse.ArgumentTypeError(f"expected a number >= 0, found {text!r}")
+    return value
+
+
+def cmd_export(args) -> int:
+    """``tcoaster export TRACK -o OUT --format nl2csv [--spacing M]``."""
+    from .io.nl2csv import export_nl2csv
+
+    if args.format not in EXPORT_FORMATS:
+        raise OptionError(f"--format: expected one of {', '.join(EXPORT_FORMATS)}, "
+                          f"found {args.format!r}")
+    track = _load(args.track)
+    _init(args)
+    rows = export_nl2csv(track, args.output, spacing=args.spacing)
+    if not args.quiet:
+        print(f"wrote {args.output}: {rows} rows every <= {args.spacing:g} m (nl2csv)")
+    return EXIT_OK
+
+
+def cmd_import(args) -> int:
+    """``tcoaster import CSV -o TRACK [--tolerance M] [--name NAME] [--style S]``."""
+    from .io import write_track
+    from .io.nl2csv import default_name, fit_samples, read_nl2csv
+
+    samples = read_nl2csv(args.csv)
+    _init(args)
+    closed = {"auto": None, "closed": True, "open": False}[args.circuit]
+    result = fit_samples(samples, tolerance=args.tolerance,
+                         angle_tolerance_deg=args.angle_tolerance,
+                         name=args.name if args.name is not None else default_name(args.csv),
+                         style=args.style, closed=closed)
+    write_track(result.track, args.output)
+    summary = {"output": str(args.output), "rows": samples.n_rows,
+               "segments": result.track.n_segments, "closed": result.track.closed,
+               "max_position_error_m": result.max_position_error_m,
+               "max_front_error_deg": result.max_front_error_deg,
+               "max_up_error_deg": result.max_up_error_deg}
+    if args.json:
+        print(json.dumps(summary))
+    elif not args.quiet:
+        print(f"wrote {args.output}: {samples.n_rows} rows -> {result.track.n_segments} "
+              f"segments, {'closed' if result.track.closed else 'open'}; max error "
+              f"{result.max_position_error_m * 100:.2f} cm, Front "
+              f"{result.max_front_error_deg:.3f} deg, Up {result.max_up_error_deg:.3f} deg")
+    return EXIT_OK
+
+
+def cmd_validate(args) -> int:
+    """``tcoaster validate TRACK [--json] [thresholds]``: exit 0 when clean, 1 with findings."""
+    from .validate import format_findings, validate
+
+    track = _load(args.track)
+    _init(args)
+    findings = validate(track, clearance=args.clearance, max_curvature=args.max_curvature,
+                        min_segment_length=args.min_segment_length,
+                        max_closing_mismatch_deg=args.max_closing_mismatch,
+                        g1_tolerance_deg=args.g1_tolerance, neighbour_arc=args.neighbour_arc,
+                        ds=args.ds)
+    if args.json:
+        print(json.dumps({"findings": [f.as_dict() for f in findings],
+                          "clean": not findings}))
+    else:
+        print(format_findings(findings, track.name))
+    return EXIT_FINDINGS if findings else EXIT_OK
+
+
+def register(subparsers, add_arch: Callable[[argparse.ArgumentParser], None]) -> None:
+    """Add ``export``, ``import`` and ``validate`` to ``subparsers``.
+
+    Parameters
+    ----------
+    subparsers
+        What ``ArgumentParser.add_subparsers`` returned.
+    add_arch : callable
+        Adds the common ``--arch`` option to a subparser.
+    """
+    from .io.nl2csv import DEFAULT_SPACING_M
+    from . import validate as v
+
+    p = subparsers.add_parser(
+        "export", help="write a track as a NoLimits 2 track spline CSV",
+        description="Sample TRACK along its centreline every --spacing m and write NoLimits 2's "
+                    "'Export Track Spline' layout (tab separated: No., PosX..Z, FrontX..Z, "
+                    "LeftX..Z, UpX..Z).")
+    p.add_argument("track", metavar="TRACK")
+    p.add_argument("-o", "--output", required=True, metavar="OUT", help="CSV file to write")
+    p.add_argument("--format", default="nl2csv", choices=EXPORT_FORMATS,
+                   help="output format (default nl2csv)")
+    p.add_argument("--spacing", type=_positive, default=DEFAULT_SPACING_M, metavar="M",
+                   help=f"sample spacing in m (default {DEFAULT_SPACING_M:g})")
+    p.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
+    add_arch(p)
+    p.set_defaults(func=cmd_export)
+
+    p = subparsers.add_parser(
+        "import", help="fit a track to a NoLimits 2 track spline CSV",
+        description="Fit cubic Bézier segments to the CSV's points within --tolerance, recover "
+                    "each segment's roll from the Up vectors and write a .coaster track.")
+    p.add_argument("csv", metavar="CSV")
+    p.add_argument("-o", "--output", required=True, metavar="TRACK",
+                   help=".coaster file to write")
+    p.add_argument("--tolerance", type=_positive, default=0.01, metavar="M",
+                   help="largest distance from a CSV point to the fitted curve (default 0.01)")
+    p.add_argument("--angle-tolerance", type=_positive, default=0.1, metavar="DEG",
+                   help="largest Front and roll error at a CSV point (default 0.1)")
+    p.add_argument("--name", default=None, help="track name (default: the CSV file's stem)")
+    p.add_argument("--style", default="default", metavar="S", help="coaster style")
+    p.add_argument("--circuit", choices=("auto", "closed", "open"), default="auto",
+                   help="closed circuit or open track (default auto: closed when the last "
+                        "point meets the first)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
+    add_arch(p)
+    p.set_defaults(func=cmd_import)
+
+    p = subparsers.add_parser(
+        "validate", help="check a track for design problems (exit 1 with findings)",
+        description="Findings: centreline self-intersection closer than --clearance, "
+                    "curvature above --max-curvature, G1 breaks, parts below ground, closing "
+                    "frame mismatch, very short segments. Exit 0 when clean, 1 with findings.")
+    p.add_argument("track", metavar="TRACK")
+    p.add_argument("--json", action="store_true",
+                   help='print {"findings": [...], "clean": bool}')
+    p.add_argument("--clearance", type=_non_negative, default=v.DEFAULT_CLEARANCE_M,
+                   metavar="M", help="smallest distance between two parts of the track "
+                   f"(default {v.DEFAULT_CLEARANCE_M:g}; 0 = off)")
+    p.add_argument("--neighbour-arc", type=_non_negative, default=None, metavar="M",
+                   help="ignore pairs closer than this along the track (default "
+                        "clearance * pi / 2)")
+    p.add_argument("--max-curvature", type=_positive, default=v.DEFAULT_MAX_CURVATURE,
+                   metavar="K", help="largest curvature in 1/m (default 1/3)")
+    p.add_argument("--min-segment-length", type=_non_negative, default=v.DEFAULT_MIN_SEGMENT_M,
+                   metavar="M", help=f"shortest segment (default {v.DEFAULT_MIN_SEGMENT_M:g})")
+    p.add_argument("--max-closing-mismatch", type=_non_negative,
+                   default=v.DEFAULT_MAX_CLOSING_MISMATCH_DEG, metavar="DEG",
+                   help="largest closing frame mismatch (default "
+                        f"{v.DEFAULT_MAX_CLOSING_MISMATCH_DEG:g})")
+    p.add_argument("--g1-tolerance", type=_non_negative, default=v.G1_TOLERANCE_DEG,
+                   metavar="DEG", help="largest tangent angle at a key point (default "
+                                       f"{v.G1_TOLERANCE_DEG:g})")
+    p.add_argument("--ds", type=_positive, default=v.DEFAULT_DS, metavar="M",
+                   help=f"sample spacing of the checks (default {v.DEFAULT_DS:g})")
+    add_arch(p)
+    p.set_defaults(func=cmd_validate)
