@@ -1,0 +1,234 @@
+"""Rasterizer frames/s at 1280x720 for a synthetic ride-like scene, per raster design.
+
+The scene: four 8-sided tubes (rails) of 0.13 m rings along a 400 m wavy curve, ~200k small
+triangles, plus two big ground triangles; the camera rides along the curve 1.2 m above it,
+looking 5 m ahead (sky gradient, fog, back faces culled). Every design renders the same frames
+in the same run; the first frame (compilation or offline-cache load) is timed separately.
+
+    python benchmarks/render.py [--size 1280x720] [--frames 60] [--rings 3125] [--arch cpu]
+                                [--llvmpipe]
+
+``--llvmpipe`` adds Mesa's software OpenGL (moderngl, EGL standalone context; not a tcoaster
+dependency) drawing the same triangles with the same shading, interleaved with the others, and
+the coverage IoU of one frame rendered by both over a black background.
+"""
+from __future__ import annotations
+
+import argparse
+import platform
+import time
+
+import numpy as np
+
+from tcoaster import runtime
+
+
+def curve(s: np.ndarray) -> np.ndarray:
+    """Centre line of the synthetic track at arc-ish parameter s (m)."""
+    return np.stack([12.0 * np.sin(s / 40.0), 6.0 + 4.0 * np.sin(s / 23.0), -s], axis=-1)
+
+
+def ride_scene(rings: int, length: float = 400.0, sides: int = 8):
+    """Vertices, normals, colours (uint8), indices of the tubes plus a 2-triangle ground."""
+    s = np.linspace(0.0, length, rings)
+    c = curve(s)
+    t = np.gradient(c, axis=0)
+    t /= np.linalg.norm(t, axis=1, keepdims=True)
+    side = np.cross(t, [0.0, 1.0, 0.0])
+    side /= np.linalg.norm(side, axis=1, keepdims=True)
+    up = np.cross(side, t)
+    ang = np.linspace(0.0, 2 * np.pi, sides, endpoint=False)
+    ring = np.cos(ang)[None, :, None] * side[:, None] + np.sin(ang)[None, :, None] * up[:, None]
+    verts, norms, cols, idx = [], [], [], []
+    base = 0
+    colors = [(200, 40, 40), (200, 40, 40), (90, 90, 100), (90, 90, 100)]
+    for k, (off_side, off_up, radius) in enumerate(
+            [(-0.55, 0.0, 0.12), (0.55, 0.0, 0.12), (0.0, -0.45, 0.2), (0.0, -1.4, 0.3)]):
+        centre = c + off_side * side + off_up * up
+        v = (centre[:, None] + radius * ring).reshape(-1, 3)
+        verts.append(v)
+        norms.append(ring.reshape(-1, 3))
+        cols.append(np.tile(colors[k], (len(v), 1)))
+        i = np.arange(rings - 1)[:, None] * sides
+        j = np.arange(sides)[None, :]
+        a, b = i + j, i + (j + 1) % sides
+        a2, b2 = a + sides, b + sides
+        quads = np.stack([a, a2, b2, a, b2, b], axis=-1).reshape(-1, 3)
+        idx.append(quads + base)
+        base += len(v)
+    g = 2000.0
+    verts.append(np.array([[-g, 0, g], [g, 0, g], [g, 0, -g], [-g, 0, -g]], float))
+    norms.append(np.tile([0.0, 1.0, 0.0], (4, 1)))
+    cols.append(np.tile([60, 140, 60], (4, 1)))
+    idx.append(np.array([[0, 1, 2], [0, 2, 3]]) + base)
+    return (np.concatenate(verts).astype(np.float32), np.concatenate(norms).astype(np.float32),
+            np.concatenate(cols).astype(np.uint8), np.concatenate(idx).astype(np.int32))
+
+
+def cameras(n_frames: int, fps: float = 30.0, speed: float = 15.0):
+    from tcoaster.render.raster import look_at
+
+    for f in range(n_frames):
+        s = 2.0 + speed * f / fps
+        eye = curve(np.array([s]))[0] + [0.0, 1.2, 0.0]
+        yield look_at(eye, curve(np.array([s + 5.0]))[0] + [0.0, 0.8, 0.0])
+
+
+LLVMPIPE_VS = """
+#version 330
+uniform mat4 vp;
+in vec3 pos; in vec3 nrm; in vec3 col;
+out vec3 v_n; out vec3 v_c; out vec3 v_p;
+void main() { gl_Position = vp * vec4(pos, 1.0); v_n = nrm; v_c = col; v_p = pos; }
+"""
+LLVMPIPE_FS = """
+#version 330
+uniform vec3 eye; uniform vec3 sun; uniform vec4 fog; uniform vec3 fog_color;
+in vec3 v_n; in vec3 v_c; in vec3 v_p;
+out vec4 frag;
+void main() {
+    vec3 n = normalize(v_n);
+    if (!gl_FrontFacing) n = -n;
+    vec3 c = v_c * (fog.z + fog.w * max(dot(n, sun), 0.0));
+    float f = fog.y > fog.x ? clamp((length(v_p - eye) - fog.x) / (fog.y - fog.x), 0.0, 1.0) : 0.0;
+    frag = vec4(mix(c, fog_color, f), 1.0);
+}
+"""
+SKY_VS = """
+#version 330
+in vec2 xy; out vec2 v_xy;
+void main() { gl_Position = vec4(xy, 0.0, 1.0); v_xy = xy; }
+"""
+SKY_FS = """
+#version 330
+uniform mat4 inv_vp; uniform vec3 zenith; uniform vec3 horizon;
+in vec2 v_xy; out vec4 frag;
+void main() {
+    vec4 a = inv_vp * vec4(v_xy, -1.0, 1.0);
+    vec4 b = inv_vp * vec4(v_xy, 1.0, 1.0);
+    vec3 d = normalize(b.xyz / b.w - a.xyz / a.w);
+    frag = vec4(mix(horizon, zenith, clamp(d.y, 0.0, 1.0)), 1.0);
+}
+"""
+
+
+def llvmpipe_renderer(scene, w, h, proj, opts):
+    """A function view -> RGB image drawing ``scene`` with Mesa llvmpipe, or None."""
+    try:
+        import moderngl
+        ctx = moderngl.create_standalone_context(backend="egl")
+    except Exception as e:  # not installed, or no EGL: skip this column
+        print(f"llvmpipe: skipped ({type(e).__name__}: {e})")
+        return None
+    v, n, c, idx = scene
+    prog = ctx.program(vertex_shader=LLVMPIPE_VS, fragment_shader=LLVMPIPE_FS)
+    sky = ctx.program(vertex_shader=SKY_VS, fragment_shader=SKY_FS)
+    data = np.concatenate([v, n, c.astype(np.float32) / 255.0], axis=1).astype("f4")
+    vao = ctx.vertex_array(prog, [(ctx.buffer(data.tobytes()), "3f 3f 3f", "pos", "nrm", "col")],
+                           ctx.buffer(idx.astype("i4").tobytes()))
+    quad = ctx.buffer(np.array([-1, -1, 3, -1, -1, 3], "f4").tobytes())
+    sky_vao = ctx.vertex_array(sky, [(quad, "2f", "xy")])
+    fbo = ctx.simple_framebuffer((w, h))
+    fbo.use()
+    sun = np.asarray(opts["sun_dir"], float)
+    prog["sun"].value = tuple(sun / np.linalg.norm(sun))
+    fog = opts.get("fog") or (0.0, -1.0, (0.0, 0.0, 0.0))
+    prog["fog"].value = (fog[0], fog[1], opts.get("ambient", 0.3), opts.get("sun_intensity", 0.7))
+    prog["fog_color"].value = tuple(float(x) for x in fog[2])
+    zenith, horizon = opts["background"]
+    sky["zenith"].value, sky["horizon"].value = tuple(zenith), tuple(horizon)
+    print(f"llvmpipe: {ctx.info['GL_RENDERER']}")
+
+    def render(view):
+        vp = proj @ view
+        fbo.clear(0.0, 0.0, 0.0, 1.0, depth=1.0)
+        ctx.disable(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
+        sky["inv_vp"].write(np.linalg.inv(vp).T.astype("f4").tobytes())
+        if tuple(zenith) != (0.0, 0.0, 0.0) or tuple(horizon) != (0.0, 0.0, 0.0):
+            sky_vao.render()
+        ctx.enable(moderngl.DEPTH_TEST)
+        if opts.get("cull_backfaces", True):
+            ctx.enable(moderngl.CULL_FACE)
+        prog["vp"].write(vp.T.astype("f4").tobytes())
+        prog["eye"].value = tuple(np.linalg.inv(view)[:3, 3])
+        vao.render()
+        return np.frombuffer(fbo.read(components=3), np.uint8).reshape(h, w, 3)[::-1]
+
+    return render
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--size", default="1280x720")
+    ap.add_argument("--frames", type=int, default=60)
+    ap.add_argument("--rings", type=int, default=3125, help="rings per tube (16 tris each)")
+    ap.add_argument("--ssaa", type=int, default=1)
+    ap.add_argument("--arch", default="cpu")
+    ap.add_argument("--configs", nargs="+", default=["atomic:32", "tiled:32", "tiled:16"],
+                    help="design:tile_size entries")
+    ap.add_argument("--llvmpipe", action="store_true", help="also time Mesa llvmpipe")
+    args = ap.parse_args()
+    arch = runtime.init(args.arch)
+    from tcoaster.render.raster import Rasterizer, perspective
+
+    w, h = (int(x) for x in args.size.lower().split("x"))
+    scene = ride_scene(args.rings)
+    print(f"machine: {platform.processor() or platform.machine()}, {platform.system()}, "
+          f"python {platform.python_version()}, taichi arch {arch}")
+    print(f"scene: {len(scene[3])} triangles ({len(scene[0])} vertices), image {w}x{h}, "
+          f"ssaa {args.ssaa}, {args.frames} frames")
+    proj = perspective(70.0, w / h, 0.1, 1000.0)
+    opts = dict(sun_dir=(0.4, 1.0, 0.3), fog=(100.0, 900.0, (0.75, 0.82, 0.95)),
+                background=((0.3, 0.5, 0.9), (0.75, 0.82, 0.95)), cull_backfaces=True)
+    views = list(cameras(args.frames))
+    rasterizers, first_s = {}, {}
+    for cfg in args.configs:
+        design, tile = cfg.split(":")
+        rasterizers[cfg] = Rasterizer(w, h, ssaa=args.ssaa, design=design, tile_size=int(tile))
+        t0 = time.perf_counter()
+        rasterizers[cfg].render(*scene, views[0], proj, **opts)
+        first_s[cfg] = time.perf_counter() - t0
+    renderers = {cfg: (lambda view, r=r: r.render(*scene, view, proj, **opts))
+                 for cfg, r in rasterizers.items()}
+    gl = llvmpipe_renderer(scene, w, h, proj, opts) if args.llvmpipe else None
+    if gl is not None:
+        t0 = time.perf_counter()
+        gl(views[0])
+        first_s["llvmpipe:-"] = time.perf_counter() - t0
+        renderers["llvmpipe:-"] = gl
+    # frame by frame, every renderer in turn: load from other processes hits all alike
+    times = {cfg: [] for cfg in renderers}
+    cpu = {cfg: [] for cfg in renderers}
+    images = {}
+    for view in views:
+        for cfg, render in renderers.items():
+            t0, c0 = time.perf_counter(), time.process_time()
+            images[cfg] = render(view)
+            times[cfg].append(time.perf_counter() - t0)
+            cpu[cfg].append(time.process_time() - c0)
+    print("wall = elapsed time per frame; cpu = CPU time of all this process's threads per frame")
+    print(f"{'design':>8} {'tile':>5} {'first s':>8} {'median ms':>10} {'fps':>6} "
+          f"{'best ms':>8} {'cpu ms':>7} {'bin entries':>12}")
+    for cfg in renderers:
+        t = np.array(times[cfg]) * 1e3
+        design, tile = cfg.split(":")
+        bins = rasterizers[cfg].last_stats["bins"] if design == "tiled" else "-"
+        print(f"{design:>8} {tile:>5} {first_s[cfg]:8.2f} {np.median(t):10.2f} "
+              f"{1e3 / np.median(t):6.1f} {t.min():8.2f} {np.median(cpu[cfg]) * 1e3:7.2f} "
+              f"{bins:>12}")
+    names = list(images)
+    for other in names[1:]:
+        diff = np.abs(images[names[0]].astype(int) - images[other]).max(axis=2)
+        print(f"last frame, {names[0]} vs {other}: identical pixels "
+              f"{100 * np.mean(diff == 0):.3f} %, within 2 levels {100 * np.mean(diff <= 2):.3f} %")
+    if gl is not None:  # coverage masks over a black background, no fog
+        mask_opts = dict(opts, background=((0.0, 0.0, 0.0), (0.0, 0.0, 0.0)), fog=None)
+        gl_mask = llvmpipe_renderer(scene, w, h, proj, mask_opts)
+        a = np.any(gl_mask(views[-1]) > 0, axis=2)
+        b = np.any(rasterizers[names[0]].render(*scene, views[-1], proj, **mask_opts) > 0, axis=2)
+        iou = (a & b).sum() / (a | b).sum()
+        print(f"coverage IoU {names[0]} vs llvmpipe (last frame, black background): {iou:.5f}")
+
+
+if __name__ == "__main__":
+    main()

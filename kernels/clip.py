@@ -1,0 +1,220 @@
+"""Rasterizer front end: vertices to clip space, near-plane clipping, culling, projection.
+
+Writes the clipped-triangle slot buffer described in :mod:`tcoaster.kernels.raster`.
+"""
+import taichi as ti
+
+from .raster import f32_2d, i32_1d, i32_2d, func_edge64, func_f
+
+@ti.func
+def func_load_vertex(clip_pos: ti.template(), vi, k: ti.template()):
+    """Clip position (4) of vertex ``vi`` and its barycentric weights (3, unit vector ``k``)
+    on the source triangle, as a 7-vector that clipping interpolates as a whole."""
+    one = func_f(1.0)
+    zero = func_f(0.0)
+    return ti.Vector([clip_pos[vi, 0], clip_pos[vi, 1], clip_pos[vi, 2], clip_pos[vi, 3],
+                      one if k == 0 else zero, one if k == 1 else zero, one if k == 2 else zero],
+                     dt=ti.f32)
+
+
+@ti.func
+def func_vec4(arr: ti.template(), i):
+    return ti.Vector([arr[i, 0], arr[i, 1], arr[i, 2], arr[i, 3]], dt=ti.f32)
+
+
+@ti.func
+def func_near(v):
+    """Signed distance to the OpenGL near plane in clip space (inside when >= 0)."""
+    return v[2] + v[3]
+
+
+@ti.func
+def func_cut(a, b):
+    """The point where edge a -> b crosses the near plane (a inside, b outside)."""
+    da = func_near(a)
+    t = da / (da - func_near(b))
+    return a + t * (b - a)
+
+
+@ti.func
+def func_store_corner(slot, k, v, sv, clipped, tri_screen: ti.template(),
+                      tri_bary: ti.template()):
+    for j in ti.static(range(4)):
+        tri_screen[slot, 4 * k + j] = sv[j]
+    if clipped:
+        for j in ti.static(range(3)):
+            tri_bary[slot, 3 * k + j] = v[4 + j]
+
+
+@ti.func
+def func_project(v, wf, hf):
+    """Screen corner (x, y snapped to 1/16 px; depth 0..1; 1 / w) of a clip-space point, or
+    all zeros when ``w <= 1e-12`` (not drawable)."""
+    out = ti.Vector.zero(ti.f32, 4)
+    if v[3] > func_f(1e-12):
+        half = func_f(0.5)
+        one = func_f(1.0)
+        sub = func_f(16.0)  # snapping makes the float64 edge functions exact (watertight)
+        iw = one / v[3]
+        out = ti.Vector([ti.round((v[0] * iw + one) * half * wf * sub) / sub,
+                         ti.round((one - v[1] * iw) * half * hf * sub) / sub,
+                         v[2] * iw * half + half, iw], dt=ti.f32)
+    return out
+
+
+@ti.func
+def func_emit(slot, sa, sb, sc, a, b, c, clipped, width, height, cull_backfaces,
+              tri_screen: ti.template(), tri_bary: ti.template(), tri_flag: ti.template(),
+              tri_bbox: ti.template()):
+    """Store the triangle with screen corners ``sa, sb, sc`` (:func:`func_project`) in
+    ``slot``, or mark it empty; ``a, b, c`` carry the clip weights of a clipped triangle."""
+    flag = 0
+    if sa[3] > 0 and sb[3] > 0 and sc[3] > 0:
+        wf = ti.cast(width, ti.f32)
+        hf = ti.cast(height, ti.f32)
+        half = func_f(0.5)
+        one = func_f(1.0)
+        ax = sa[0]
+        ay = sa[1]
+        az = sa[2]
+        bx = sb[0]
+        by = sb[1]
+        bz = sb[2]
+        cx = sc[0]
+        cy = sc[1]
+        cz = sc[2]
+        # the same exact float64 area as the raster pass sees (its sign is the orientation)
+        area = func_edge64(ax, ay, bx, by, ti.cast(cx, ti.f64), ti.cast(cy, ti.f64))
+        # y points down on the screen: a counter-clockwise (front) triangle has area < 0 here
+        back = area > 0.0
+        big = func_f(1e30)
+        finite = ti.abs(ax) < big and ti.abs(bx) < big and ti.abs(cx) < big \
+            and ti.abs(ay) < big and ti.abs(by) < big and ti.abs(cy) < big
+        beyond_far = az > one and bz > one and cz > one
+        if finite and area != 0.0 and not beyond_far and not (cull_backfaces != 0 and back):
+            lo = func_f(-1.0)
+            x0 = ti.cast(ti.ceil(ti.min(ti.max(ti.min(ax, bx, cx) - half, lo), wf)), ti.i32)
+            x1 = ti.cast(ti.floor(ti.min(ti.max(ti.max(ax, bx, cx) - half, lo), wf)), ti.i32)
+            y0 = ti.cast(ti.ceil(ti.min(ti.max(ti.min(ay, by, cy) - half, lo), hf)), ti.i32)
+            y1 = ti.cast(ti.floor(ti.min(ti.max(ti.max(ay, by, cy) - half, lo), hf)), ti.i32)
+            x0 = ti.max(x0, 0)
+            y0 = ti.max(y0, 0)
+            x1 = ti.min(x1, width - 1)
+            y1 = ti.min(y1, height - 1)
+            if x0 <= x1 and y0 <= y1:
+                flag = 1
+                kb = 1
+                kc = 2
+                if back:
+                    flag = 2
+                else:
+                    kb = 2  # store (a, c, b): positive screen area
+                    kc = 1
+                if clipped:
+                    flag += 4
+                func_store_corner(slot, 0, a, sa, clipped, tri_screen, tri_bary)
+                func_store_corner(slot, kb, b, sb, clipped, tri_screen, tri_bary)
+                func_store_corner(slot, kc, c, sc, clipped, tri_screen, tri_bary)
+                tri_bbox[slot, 0] = x0
+                tri_bbox[slot, 1] = y0
+                tri_bbox[slot, 2] = x1
+                tri_bbox[slot, 3] = y1
+    tri_flag[slot] = flag
+
+
+@ti.kernel
+def kernel_transform(vertices: f32_2d, view_proj: f32_2d, n_vertices: ti.i32, width: ti.i32,
+                     height: ti.i32, clip_pos: f32_2d, screen_pos: f32_2d):
+    """World -> clip space and screen once per vertex (pass 1 of a frame).
+
+    Parameters
+    ----------
+    vertices : ndarray[N, 3] float32, world positions (m).
+    view_proj : ndarray[4, 4] float32, row-major ``proj @ view``.
+    width, height : sample grid (pixels times the supersampling factor).
+    clip_pos : ndarray[cap >= N, 4] float32 (out), clip coordinates.
+    screen_pos : ndarray[cap >= N, 4] float32 (out), :func:`func_project` of each vertex.
+    """
+    for vi in range(n_vertices):
+        m = ti.Matrix.zero(ti.f32, 4, 4)
+        for r, s in ti.static(ti.ndrange(4, 4)):
+            m[r, s] = view_proj[r, s]
+        c = m @ ti.Vector([vertices[vi, 0], vertices[vi, 1], vertices[vi, 2], func_f(1.0)])
+        sv = func_project(c, ti.cast(width, ti.f32), ti.cast(height, ti.f32))
+        for r in ti.static(range(4)):
+            clip_pos[vi, r] = c[r]
+            screen_pos[vi, r] = sv[r]
+
+
+@ti.kernel
+def kernel_clip(clip_pos: f32_2d, screen_pos: f32_2d, indices: i32_2d, n_vertices: ti.i32,
+                n_triangles: ti.i32, width: ti.i32, height: ti.i32, cull_backfaces: ti.i32,
+                tri_screen: f32_2d, tri_bary: f32_2d, tri_flag: i32_1d, tri_bbox: i32_2d):
+    """Near-plane clip, cull and project every triangle to the screen (pass 2 of a frame).
+
+    Parameters
+    ----------
+    clip_pos, screen_pos : ndarray[cap >= N, 4] float32, from :func:`kernel_transform`.
+    indices : ndarray[M, 3] int32, vertex indices per triangle (out-of-range ones are skipped).
+    tri_screen, tri_bary, tri_flag, tri_bbox : the slot buffer (out), ``cap >= 2 M``.
+    """
+    for i_t in range(n_triangles):
+        tri_flag[2 * i_t] = 0
+        tri_flag[2 * i_t + 1] = 0
+        i0 = indices[i_t, 0]
+        i1 = indices[i_t, 1]
+        i2 = indices[i_t, 2]
+        if 0 <= ti.min(i0, i1, i2) and ti.max(i0, i1, i2) < n_vertices:
+            p0 = func_load_vertex(clip_pos, i0, 0)
+            p1 = func_load_vertex(clip_pos, i1, 1)
+            p2 = func_load_vertex(clip_pos, i2, 2)
+            zero = func_f(0.0)
+            n_in = ti.cast(func_near(p0) >= zero, ti.i32) + ti.cast(func_near(p1) >= zero, ti.i32) \
+                + ti.cast(func_near(p2) >= zero, ti.i32)
+            # trivially outside one side plane: nothing to draw
+            outside = (p0[0] > p0[3] and p1[0] > p1[3] and p2[0] > p2[3]) \
+                or (p0[0] < -p0[3] and p1[0] < -p1[3] and p2[0] < -p2[3]) \
+                or (p0[1] > p0[3] and p1[1] > p1[3] and p2[1] > p2[3]) \
+                or (p0[1] < -p0[3] and p1[1] < -p1[3] and p2[1] < -p2[3])
+            if n_in == 3 and not outside:  # the common case: corners projected per vertex
+                func_emit(2 * i_t, func_vec4(screen_pos, i0), func_vec4(screen_pos, i1),
+                          func_vec4(screen_pos, i2), p0, p1, p2, False, width, height,
+                          cull_backfaces, tri_screen, tri_bary, tri_flag, tri_bbox)
+            elif n_in > 0 and not outside:
+                q0 = p0
+                q1 = p1
+                q2 = p2
+                q3 = p2
+                n_q = 3
+                if n_in == 1:
+                    for _ in ti.static(range(2)):  # rotate the inside corner to p0
+                        if func_near(p0) < zero:
+                            tmp = p0
+                            p0 = p1
+                            p1 = p2
+                            p2 = tmp
+                    q0 = p0
+                    q1 = func_cut(p0, p1)
+                    q2 = func_cut(p0, p2)
+                elif n_in == 2:
+                    for _ in ti.static(range(2)):  # rotate the outside corner to p2
+                        if func_near(p2) >= zero:
+                            tmp = p0
+                            p0 = p1
+                            p1 = p2
+                            p2 = tmp
+                    q0 = p0
+                    q1 = p1
+                    q2 = func_cut(p1, p2)
+                    q3 = func_cut(p0, p2)
+                    n_q = 4
+                wf = ti.cast(width, ti.f32)
+                hf = ti.cast(height, ti.f32)
+                s0 = func_project(q0, wf, hf)
+                s2 = func_project(q2, wf, hf)
+                func_emit(2 * i_t, s0, func_project(q1, wf, hf), s2, q0, q1, q2, True, width,
+                          height, cull_backfaces, tri_screen, tri_bary, tri_flag, tri_bbox)
+                if n_q == 4:
+                    func_emit(2 * i_t + 1, s0, s2, func_project(q3, wf, hf), q0, q2, q3, True,
+                              width, height, cull_backfaces, tri_screen, tri_bary, tri_flag,
+                              tri_bbox)

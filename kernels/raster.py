@@ -1,0 +1,300 @@
+"""Triangle rasterizer: shared conventions and helpers, and the two raster designs.
+
+Conventions (see docs/rendering.md): OpenGL clip space (visible ``-w <= x, y, z <= w``), pixel
+``(x, y)`` has its centre at ``(x + 0.5, y + 0.5)`` with row 0 at the top of the image, depth
+``z_ndc * 0.5 + 0.5`` in [0, 1] (smaller is nearer), front faces are counter-clockwise in NDC.
+Everything here is float32 (every literal is cast, since the runtime's default float is f64)
+except the coverage edge functions, which run in exact float64 on corners snapped to 1/16 px.
+
+Passes of a frame: :mod:`.clip` (``kernel_transform``: vertices to clip space;
+``kernel_clip``: near-plane clipping, culling, projection into the slot buffer), then here design
+A (``atomic``: :func:`kernel_raster_atomic`, :func:`kernel_raster_big`) or design B (``tiled``:
+:func:`kernel_bin_count`, :func:`kernel_bin_offsets`, :func:`kernel_bin_fill`,
+:func:`kernel_raster_tiles`), and :mod:`.shade` (``kernel_shade``), which also empties the
+visibility buffer for the next frame (:func:`kernel_clear` empties a new one).
+
+Clipped triangle buffer ("slots"): input triangle ``i_t`` owns slots ``2 i_t`` and ``2 i_t + 1``
+(near-plane clipping yields at most two triangles), so the buffer is deterministic and needs no
+atomic counter. Per slot:
+
+- ``tri_screen[cap, 12]`` f32: for corner ``k`` in 0..2 ``[4k] = x``, ``[4k+1] = y`` (pixels),
+  ``[4k+2] = depth`` (0..1), ``[4k+3] = 1 / w_clip``. Corners are stored so that the signed
+  screen area ``func_edge(v0, v1, v2)`` is positive.
+- ``tri_bary[cap, 9]`` f32, written for clipped triangles only: for corner ``k``
+  ``[3k..3k+2]`` its barycentric weights on the source triangle's vertices. The source
+  triangle of slot ``s`` is ``s // 2``; an unclipped slot's corners are its vertices 0, 1, 2
+  (back face) or 0, 2, 1 (front face, reordered for the positive area).
+- ``tri_flag[cap]`` i32: 0 empty (clipped away, culled, degenerate, off screen); else
+  ``face + 4 clipped`` with face 1 front, 2 back (shaded with the normal flipped).
+- ``tri_bbox[cap, 4]`` i32: inclusive pixel range ``x0, y0, x1, y1`` of the covered centres.
+
+Attributes (world position, normal, colour) are read from the input vertex arrays only for the
+visible samples, in the shading pass (a visibility buffer, as in tina).
+
+Visibility buffer ``packed[H, W]`` i64: ``(float bits of depth) << 32 | slot``; the minimum wins,
+so the nearest triangle wins and equal depths go to the lowest slot in both designs. It holds
+:func:`func_empty` everywhere between frames.
+"""
+import taichi as ti
+
+f32_2d = ti.types.ndarray(dtype=ti.f32, ndim=2)
+i32_1d = ti.types.ndarray(dtype=ti.i32, ndim=1)
+i32_2d = ti.types.ndarray(dtype=ti.i32, ndim=2)
+i64_2d = ti.types.ndarray(dtype=ti.i64, ndim=2)
+u8_3d = ti.types.ndarray(dtype=ti.u8, ndim=3)
+vec3f = ti.types.vector(3, ti.f32)
+
+
+@ti.func
+def func_f(x):
+    """A float32 constant (literals are f64 under the runtime's default_fp)."""
+    return ti.cast(x, ti.f32)
+
+
+@ti.func
+def func_empty() -> ti.i64:
+    """The value of an uncovered pixel in the visibility buffer (above every packed key)."""
+    return ti.cast(0x7F000000, ti.i64) << 32
+
+
+@ti.func
+def func_edge(ax, ay, bx, by, px, py):
+    """Edge function of the directed edge a -> b at p (twice the signed area of a, b, p)."""
+    return (bx - ax) * (py - ay) - (by - ay) * (px - ax)
+
+
+@ti.func
+def func_edge64(ax, ay, bx, by, px, py):
+    """:func:`func_edge` in float64 (``px``, ``py`` must be float64): exact for snapped corners
+    (multiples of 1/16 px below ~2^20 px) and pixel centres, so an edge shared by two
+    triangles evaluates to exact negatives in each (watertight coverage)."""
+    ax64 = ti.cast(ax, ti.f64)
+    ay64 = ti.cast(ay, ti.f64)
+    return (ti.cast(bx, ti.f64) - ax64) * (py - ay64) - (ti.cast(by, ti.f64) - ay64) * (px - ax64)
+
+
+@ti.func
+def func_top_left(ax, ay, bx, by) -> ti.i32:
+    """Tie rule for centres exactly on an edge: an edge shared by two stored triangles runs in
+    opposite directions in each, so exactly one of them owns the centres on it."""
+    dy = by - ay
+    return (dy > 0) or (dy == 0 and bx - ax > 0)
+
+
+@ti.func
+def func_x_step(ay, by):
+    """Step of an edge function a -> b per pixel along x: -(by - ay)."""
+    return ay - by
+
+
+@ti.func
+def func_span(e, step, x0, xs, xe):
+    """Narrow the row range [xs, xe] to the centres where an edge function with value ``e`` at
+    ``x0`` and step ``step`` per pixel can be >= 0, with one pixel of margin for rounding (the
+    exact test still runs per pixel)."""
+    lo = xs
+    hi = xe
+    if step > 0.0:
+        lo = ti.max(lo, x0 + ti.cast(ti.max(ti.min(ti.ceil(-e / step), 1e9), -1e9), ti.i32) - 1)
+    elif step < 0.0:
+        hi = ti.min(hi, x0 + ti.cast(ti.max(ti.min(ti.floor(e / -step), 1e9), -1e9), ti.i32) + 1)
+    elif e < 0.0:
+        hi = lo - 1  # parallel to the row and outside: nothing in this row
+    return lo, hi
+
+
+@ti.func
+def func_raster_rect(tri_screen: ti.template(), tri_bbox: ti.template(), slot, rx0, ry0, rx1, ry1,
+                     packed: ti.template(), use_atomic: ti.template()):
+    """Depth-test triangle ``slot`` into ``packed`` over the pixels of its box inside a rect.
+
+    Edge functions run in exact float64 arithmetic, stepped incrementally along each row (the
+    steps are exact too, so the values equal a direct evaluation and do not depend on where
+    the rect starts: both designs give identical coverage)."""
+    x0 = ti.max(tri_bbox[slot, 0], rx0)
+    y0 = ti.max(tri_bbox[slot, 1], ry0)
+    x1 = ti.min(tri_bbox[slot, 2], rx1)
+    y1 = ti.min(tri_bbox[slot, 3], ry1)
+    if x0 <= x1 and y0 <= y1:
+        ax = ti.cast(tri_screen[slot, 0], ti.f64)
+        ay = ti.cast(tri_screen[slot, 1], ti.f64)
+        bx = ti.cast(tri_screen[slot, 4], ti.f64)
+        by = ti.cast(tri_screen[slot, 5], ti.f64)
+        cx = ti.cast(tri_screen[slot, 8], ti.f64)
+        cy = ti.cast(tri_screen[slot, 9], ti.f64)
+        area = func_edge64(ax, ay, bx, by, cx, cy)
+        # depth = (e0 az + e1 bz + e2 cz) / area, with the 1 / area folded into the weights
+        az = ti.cast(tri_screen[slot, 2], ti.f64) / area
+        bz = ti.cast(tri_screen[slot, 6], ti.f64) / area
+        cz = ti.cast(tri_screen[slot, 10], ti.f64) / area
+        tl0 = func_top_left(bx, by, cx, cy)
+        tl1 = func_top_left(cx, cy, ax, ay)
+        tl2 = func_top_left(ax, ay, bx, by)
+        step0 = func_x_step(by, cy)
+        step1 = func_x_step(cy, ay)
+        step2 = func_x_step(ay, by)
+        low = ti.cast(slot, ti.i64)
+        px0 = ti.cast(x0, ti.f64) + 0.5
+        for y in range(y0, y1 + 1):
+            py = ti.cast(y, ti.f64) + 0.5
+            e0 = func_edge64(bx, by, cx, cy, px0, py)
+            e1 = func_edge64(cx, cy, ax, ay, px0, py)
+            e2 = func_edge64(ax, ay, bx, by, px0, py)
+            xs = x0
+            xe = x1
+            if x1 - x0 >= 8:  # wide rows: skip the centres outside the row's span
+                xs, xe = func_span(e0, step0, x0, xs, xe)
+                xs, xe = func_span(e1, step1, x0, xs, xe)
+                xs, xe = func_span(e2, step2, x0, xs, xe)
+                e0 += (xs - x0) * step0  # exact: integer times a multiple of 1/16
+                e1 += (xs - x0) * step1
+                e2 += (xs - x0) * step2
+            for x in range(xs, xe + 1):
+                if (e0 > 0.0 or (e0 == 0.0 and tl0)) and (e1 > 0.0 or (e1 == 0.0 and tl1)) \
+                        and (e2 > 0.0 or (e2 == 0.0 and tl2)):
+                    z = ti.cast(e0 * az + e1 * bz + e2 * cz, ti.f32)
+                    if func_f(0.0) <= z and z <= func_f(1.0):
+                        key = (ti.cast(ti.bit_cast(z, ti.i32), ti.i64) << 32) | low
+                        if ti.static(use_atomic):
+                            ti.atomic_min(packed[y, x], key)
+                        elif key < packed[y, x]:
+                            packed[y, x] = key
+                e0 += step0
+                e1 += step1
+                e2 += step2
+
+
+@ti.kernel
+def kernel_clear(packed: i64_2d, big_count: i32_1d):
+    """Empty a new visibility buffer and big-triangle list (frames leave them empty)."""
+    for y in range(packed.shape[0]):  # rows in parallel: a 2-D ndrange costs ~2x here
+        for x in range(packed.shape[1]):
+            packed[y, x] = func_empty()
+    big_count[0] = 0
+
+
+@ti.kernel
+def kernel_raster_atomic(tri_screen: f32_2d, tri_flag: i32_1d, tri_bbox: i32_2d, n_slots: ti.i32,
+                         big_pixels: ti.i32, packed: i64_2d, big_list: i32_1d,
+                         big_count: i32_1d):
+    """Design A, pass 3: one thread per triangle, ``atomic_min`` of packed depth+slot keys.
+
+    Triangles whose box holds more than ``big_pixels`` pixels go to ``big_list`` instead, for
+    :func:`kernel_raster_big`, so no thread walks a ground-sized triangle alone.
+    """
+    for slot in range(n_slots):
+        if tri_flag[slot] != 0:
+            w = tri_bbox[slot, 2] - tri_bbox[slot, 0] + 1
+            h = tri_bbox[slot, 3] - tri_bbox[slot, 1] + 1
+            if w * h > big_pixels:
+                k = ti.atomic_add(big_count[0], 1)
+                big_list[k] = slot
+            else:
+                func_raster_rect(tri_screen, tri_bbox, slot, 0, 0, packed.shape[1] - 1,
+                                 packed.shape[0] - 1, packed, True)
+
+
+@ti.kernel
+def kernel_raster_big(tri_screen: f32_2d, tri_bbox: i32_2d, big_list: i32_1d,
+                      big_count: i32_1d, tile_size: ti.i32, packed: i64_2d):
+    """Design A, pass 4: the big triangles, one thread per screen tile (it owns its pixels);
+    then empties the list for the next frame."""
+    height = packed.shape[0]
+    width = packed.shape[1]
+    n_tx = (width + tile_size - 1) // tile_size
+    n_ty = (height + tile_size - 1) // tile_size
+    for tile in range(n_tx * n_ty):
+        rx0 = (tile % n_tx) * tile_size
+        ry0 = (tile // n_tx) * tile_size
+        for k in range(big_count[0]):
+            func_raster_rect(tri_screen, tri_bbox, big_list[k], rx0, ry0,
+                             ti.min(rx0 + tile_size, width) - 1,
+                             ti.min(ry0 + tile_size, height) - 1, packed, False)
+    big_count[0] = 0  # runs after the parallel loop (a separate serial task)
+
+
+@ti.func
+def func_tile_overlap(tri_screen: ti.template(), slot, x0, y0, x1, y1) -> ti.i32:
+    """Whether some pixel centre of the rect [x0, x1] x [y0, y1] may lie inside the triangle
+    (no edge has the whole rect on its outer side)."""
+    lx = ti.cast(x0, ti.f64) + 0.5
+    hx = ti.cast(x1, ti.f64) + 0.5
+    ly = ti.cast(y0, ti.f64) + 0.5
+    hy = ti.cast(y1, ti.f64) + 0.5
+    ok = 1
+    for e in ti.static(range(3)):
+        ax = ti.cast(tri_screen[slot, 4 * e], ti.f64)
+        ay = ti.cast(tri_screen[slot, 4 * e + 1], ti.f64)
+        bx = ti.cast(tri_screen[slot, 4 * ((e + 1) % 3)], ti.f64)
+        by = ti.cast(tri_screen[slot, 4 * ((e + 1) % 3) + 1], ti.f64)
+        # the edge function grows along (-(by - ay), bx - ax): test the rect's best corner
+        px = hx if ay - by > 0 else lx
+        py = hy if bx - ax > 0 else ly
+        if func_edge64(ax, ay, bx, by, px, py) < 0.0:
+            ok = 0
+    return ok
+
+
+@ti.kernel
+def kernel_bin_count(tri_screen: f32_2d, tri_flag: i32_1d, tri_bbox: i32_2d, n_slots: ti.i32,
+                     tile_size: ti.i32, n_tx: ti.i32, n_tiles: ti.i32, tile_count: i32_1d):
+    """Design B, pass 2: how many triangles touch each tile (``tile_count`` is zeroed first)."""
+    for tile in range(n_tiles):
+        tile_count[tile] = 0
+    for slot in range(n_slots):
+        if tri_flag[slot] != 0:
+            for ty in range(tri_bbox[slot, 1] // tile_size, tri_bbox[slot, 3] // tile_size + 1):
+                for tx in range(tri_bbox[slot, 0] // tile_size,
+                                tri_bbox[slot, 2] // tile_size + 1):
+                    if func_tile_overlap(tri_screen, slot, tx * tile_size, ty * tile_size,
+                                         tx * tile_size + tile_size - 1,
+                                         ty * tile_size + tile_size - 1):
+                        ti.atomic_add(tile_count[ty * n_tx + tx], 1)
+
+
+@ti.kernel
+def kernel_bin_offsets(tile_count: i32_1d, n_tiles: ti.i32, tile_offset: i32_1d,
+                       tile_cursor: i32_1d) -> ti.i32:
+    """Design B, pass 3: exclusive prefix sum of the tile counts; returns the bin total."""
+    total = 0
+    for _ in range(1):  # one thread; the inner loop runs in order
+        running = 0
+        for tile in range(n_tiles):
+            tile_offset[tile] = running
+            tile_cursor[tile] = running
+            running += tile_count[tile]
+        total = running
+    return total
+
+
+@ti.kernel
+def kernel_bin_fill(tri_screen: f32_2d, tri_flag: i32_1d, tri_bbox: i32_2d, n_slots: ti.i32,
+                    tile_size: ti.i32, n_tx: ti.i32, tile_cursor: i32_1d, bins: i32_1d):
+    """Design B, pass 4: write each triangle's slot into the bins of the tiles it touches."""
+    for slot in range(n_slots):
+        if tri_flag[slot] != 0:
+            for ty in range(tri_bbox[slot, 1] // tile_size, tri_bbox[slot, 3] // tile_size + 1):
+                for tx in range(tri_bbox[slot, 0] // tile_size,
+                                tri_bbox[slot, 2] // tile_size + 1):
+                    if func_tile_overlap(tri_screen, slot, tx * tile_size, ty * tile_size,
+                                         tx * tile_size + tile_size - 1,
+                                         ty * tile_size + tile_size - 1):
+                        bins[ti.atomic_add(tile_cursor[ty * n_tx + tx], 1)] = slot
+
+
+@ti.kernel
+def kernel_raster_tiles(tri_screen: f32_2d, tri_bbox: i32_2d, bins: i32_1d, tile_offset: i32_1d,
+                        tile_count: i32_1d, tile_size: ti.i32, packed: i64_2d):
+    """Design B, pass 5: one thread per tile rasterizes its bin with plain compare-and-store
+    (it owns the samples: no atomics)."""
+    height = packed.shape[0]
+    width = packed.shape[1]
+    n_tx = (width + tile_size - 1) // tile_size
+    n_ty = (height + tile_size - 1) // tile_size
+    for tile in range(n_tx * n_ty):
+        rx0 = (tile % n_tx) * tile_size
+        ry0 = (tile // n_tx) * tile_size
+        rx1 = ti.min(rx0 + tile_size, width) - 1
+        ry1 = ti.min(ry0 + tile_size, height) - 1
+        for k in range(tile_offset[tile], tile_offset[tile] + tile_count[tile]):
+            func_raster_rect(tri_screen, tri_bbox, bins[k], rx0, ry0, rx1, ry1, packed, False)
