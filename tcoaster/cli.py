@@ -93,9 +93,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     from .edit_cli import register as register_edit
     from .interchange_cli import register as register_interchange
+    from .mesh_cli import register as register_mesh
 
     register_edit(sub)
     register_interchange(sub, _add_arch)
+    register_mesh(sub, _add_arch)
     return parser
 
 
