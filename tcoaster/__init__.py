@@ -31,6 +31,15 @@ def write_track(track, path):
     return _write(track, path)
 
 
+def simulate(track_or_table, train=None, params=None, variants=None, duration=None, dt=None,
+             trace=False, progress=None):
+    """Simulate train variants in parallel; see :func:`tcoaster.physics.simulate`."""
+    from .physics import simulate as _simulate
+
+    return _simulate(track_or_table, train, params, variants, duration=duration, dt=dt,
+                     trace=trace, progress=progress)
+
+
 __all__ = ["BEHAVIORS", "Behavior", "OptionError", "Segment", "TcoasterError", "Track",
            "TrackError", "TrackFormatError", "TrackTable", "build_table", "read_track",
-           "write_track", "__version__"]
+           "simulate", "write_track", "__version__"]

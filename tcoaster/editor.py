@@ -36,7 +36,7 @@ from .track import Behavior, Segment, Track
 #: Sample spacing (m) of the tables the roll tools, ``close`` and ``attach`` read frames from.
 FRAME_DS = 0.05
 #: How far below ``y = 0`` (m) a curve may dip from rounding before it counts as underground.
-GROUND_TOLERANCE_M = 1e-9
+GROUND_TOLERANCE_M = 1e-6
 #: Factor of the new key point of :func:`add_segment` (thesis Fig 5.34: ``A + 2.5 d``).
 ADD_SEGMENT_FACTOR = 2.5
 
@@ -160,7 +160,7 @@ def _check_ground(track: Track, segments, what: str) -> None:
     for i in sorted(set(segments)):
         seg = track.segments[i]
         for name in ("start", "end"):
-            if getattr(seg, name)[1] < 0.0:
+            if getattr(seg, name)[1] < -GROUND_TOLERANCE_M:
                 raise TrackError(f"{what}: segment {i} {name} {_fmt(getattr(seg, name))} lies "
                                  "below ground (y < 0)", segment=i, field=name,
                                  expected="y >= 0 (surface level)",
