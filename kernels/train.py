@@ -1,0 +1,390 @@
+"""``ti.func`` building blocks of the train physics (see :mod:`tcoaster.kernels.physics`).
+
+Layouts, indices and codes shared by the kernel, :mod:`tcoaster.physics` and the NumPy oracle
+live here too (``SC_*``, ``VP_*``, ``CFG_*``, ``ST_*``, ``AC_*``, ``TR_*``, ``B_*``, ``PH_*``,
+``END_*``).
+"""
+import taichi as ti
+
+vec3 = ti.types.vector(3, ti.f64)
+vec8 = ti.types.vector(8, ti.f64)
+vec10 = ti.types.vector(10, ti.f64)
+vec18 = ti.types.vector(18, ti.f64)
+f64_1d = ti.types.ndarray(dtype=ti.f64, ndim=1)
+f64_2d = ti.types.ndarray(dtype=ti.f64, ndim=2)
+f64_3d = ti.types.ndarray(dtype=ti.f64, ndim=3)
+i32_1d = ti.types.ndarray(dtype=ti.i32, ndim=1)
+i32_2d = ti.types.ndarray(dtype=ti.i32, ndim=2)
+
+MAX_CARS = 16
+# per-sample scalars
+SC_Y, SC_TY, SC_KU, SC_KB, SC_UY, SC_BY, SC_DUT, SC_DUB, SC_DDUT, SC_DDUU, SC_DDUB = range(11)
+NSC = 11
+# behaviours (tcoaster.track.BEHAVIORS)
+B_TRACK, B_LIFT, B_BRAKE, B_BOOST, B_STATION, B_SHUTTLE = range(6)
+# per-variant parameters
+VP_MU, VP_CDA, VP_G, VP_V0, VP_S0, VP_BOOST, VP_BRAKE, VP_LIFT, VP_H, VP_MASS = range(10)
+NVP = 10
+# run configuration
+CFG_DT, CFG_RHO, CFG_WAIT, CFG_INTEGRATOR, CFG_FRICTION, CFG_GMETHOD, CFG_CONTINUE = range(7)
+NCFG = 8
+INT_SEMI, INT_RK4, INT_EULER = 0, 1, 2
+# state
+(ST_S, ST_V, ST_T, ST_PHASE, ST_TIMER, ST_TARGET, ST_LEFT, ST_NDISP, ST_SSTART, ST_END,
+ ST_ENDT, ST_DONE, ST_GVALID, ST_STSEG, ST_A, ST_GV0, ST_GL0, ST_GLO0, ST_E, ST_STEPS) = range(20)
+NST = 20
+PH_RUNNING, PH_ARRIVING, PH_WAITING, PH_DEPARTING = range(4)
+END_NONE, END_COMPLETED, END_STALLED, END_RAN_OFF, END_TIMEOUT = range(5)
+# accumulators
+(AC_DIST, AC_VMAX, AC_VMIN, AC_GVMAX, AC_GVMIN, AC_GLAT, AC_GLONG, AC_AIR, AC_ELOST,
+ AC_NRUN) = range(10)
+NACC = 10
+# trace columns (state code: 0 moving, 1 stopped, 2 waiting, 3 + end state)
+(TR_T, TR_S, TR_V, TR_A, TR_X, TR_Y, TR_Z, TR_GV, TR_GL, TR_GLONG, TR_E, TR_SEG, TR_BEH,
+ TR_STATE) = range(14)
+NTR = 14
+
+
+@ti.func
+def func_wrap(s: ti.f64, length: ti.f64, inv_length: ti.f64, closed: ti.f64) -> ti.f64:
+    """Arc length folded into ``[0, length)`` on a closed track; unchanged on an open one."""
+    out = s
+    if closed > 0.5:
+        out = s - length * ti.floor(s * inv_length)
+    return out
+
+
+@ti.func
+def func_interval(sw: ti.f64, inv_ds: ti.f64, n: ti.f64) -> ti.i32:
+    """Index ``i`` of the sample interval ``[i, i + 1]`` holding ``sw`` (clamped)."""
+    # truncation equals floor here: negative arguments are clamped to interval 0 anyway
+    i = ti.cast(ti.min(ti.max(sw * inv_ds, 0.0), n - 2.0), ti.i32)
+    return i
+
+
+@ti.func
+def func_segment(samp_seg: ti.template(), seg_start: ti.template(), n_seg: ti.template(),
+                 k: ti.i32, i: ti.i32, sw: ti.f64) -> ti.i32:
+    """Segment holding arc length ``sw`` (exact: the sample's segment, moved forward)."""
+    g = samp_seg[k, i]
+    while g + 1 < n_seg[k] and sw >= seg_start[k, g + 1]:
+        g += 1
+    return g
+
+
+@ti.func
+def func_lerp(a: ti.template(), k: ti.i32, i: ti.i32, w: ti.f64, f: ti.i32) -> ti.f64:
+    return a[k, i, f] + w * (a[k, i + 1, f] - a[k, i, f])
+
+
+@ti.func
+def func_hermite_d(y0: ti.f64, m0: ti.f64, y1: ti.f64, m1: ti.f64, w: ti.f64,
+                   inv_ds: ti.f64) -> ti.f64:
+    """Derivative d/ds of the cubic Hermite through (y0, slope m0) and (y1, slope m1)."""
+    return ((6.0 * w * w - 6.0 * w) * (y0 - y1) * inv_ds + (3.0 * w * w - 4.0 * w + 1.0) * m0
+            + (3.0 * w * w - 2.0 * w) * m1)
+
+
+@ti.func
+def func_hermite(y0: ti.f64, m0: ti.f64, y1: ti.f64, m1: ti.f64, w: ti.f64,
+                 ds: ti.f64) -> ti.f64:
+    """Value of the cubic Hermite through (y0, slope m0) and (y1, slope m1)."""
+    w2 = w * w
+    w3 = w2 * w
+    return ((2.0 * w3 - 3.0 * w2 + 1.0) * y0 + (w3 - 2.0 * w2 + w) * ds * m0
+            + (-2.0 * w3 + 3.0 * w2) * y1 + (w3 - w2) * ds * m1)
+
+
+@ti.func
+def func_hermite_vec(geo: ti.template(), k: ti.i32, i: ti.i32, w: ti.f64, ds: ti.f64,
+                     f: ti.i32, fd: ti.i32) -> vec3:
+    """Hermite of the vector at columns ``f:f+3`` with derivative columns ``fd:fd+3``."""
+    out = vec3(0.0, 0.0, 0.0)
+    for c in ti.static(range(3)):
+        out[c] = func_hermite(geo[k, i, f + c], geo[k, i, fd + c], geo[k, i + 1, f + c],
+                              geo[k, i + 1, fd + c], w, ds)
+    return out
+
+
+@ti.func
+def func_lerp_vec(geo: ti.template(), k: ti.i32, i: ti.i32, w: ti.f64, f: ti.i32) -> vec3:
+    out = vec3(0.0, 0.0, 0.0)
+    for c in ti.static(range(3)):
+        out[c] = geo[k, i, f + c] + w * (geo[k, i + 1, f + c] - geo[k, i, f + c])
+    return out.normalized()
+
+
+@ti.func
+def func_car_front(back: ti.template(), car: ti.template(), tk: ti.template(), k: ti.i32,
+                   c: ti.i32, f: ti.f64, fp: ti.f64) -> vec3:
+    """Back point ``b`` of car ``c`` with front ``f`` (``fp = df/ds``): returns (b, b', ok)."""
+    li = ti.cast(car[c, 0], ti.i32)
+    ds = tk[k, 0]
+    inv_ds = tk[k, 4]
+    fw = func_wrap(f, tk[k, 1], tk[k, 5], tk[k, 2])
+    i = func_interval(fw, inv_ds, tk[k, 3])
+    w = (fw - i * ds) * inv_ds
+    d0 = back[k, li, i]
+    d1 = back[k, li, i + 1]
+    delta = d0 + w * (d1 - d0)
+    b = f - delta
+    bp = fp * (1.0 - (d1 - d0) * inv_ds)
+    return vec3(b, bp, 0.0)
+
+
+@ti.func
+def func_eval(s: ti.f64, v: ti.f64, phase: ti.i32, a_t: ti.f64, i_v: ti.i32, k: ti.i32,
+              sc: ti.template(), samp_seg: ti.template(), back: ti.template(),
+              tk: ti.template(), seg_start: ti.template(), seg_beh: ti.template(),
+              seg_par: ti.template(), n_seg: ti.template(), car: ti.template(),
+              vncar: ti.template(), vpar: ti.template(), vmass: ti.template(),
+              cfg: ti.template(), with_g: ti.template()) -> vec18:
+    """Forces on the train at ``(s, v)`` and, with ``with_g``, its analytic g-forces.
+
+    Returns ``(F_drive, F_resist, F_static, lift_vmin, n_station_cars, back_of_last_car,
+    M, F_gravity, g...)``: ``F_drive`` (N) acts forward whatever the motion (gravity,
+    boosts), ``F_resist`` (N, >= 0) opposes the motion at speed ``v`` (rolling, brakes, drag),
+    ``F_static`` (N) is the rolling resistance that can hold the train at rest,
+    ``lift_vmin`` (m/s) the largest lift speed over cars on lifts (-1: none). Entries 8..17
+    are :func:`func_gforces`' values for tangential acceleration ``a_t`` (analytic:
+    ``f = a_t t + v^2 (kappa + h u'') + a_t h u' - g_vec`` projected on (u, b, t)).
+    """
+    ds = tk[k, 0]
+    length = tk[k, 1]
+    closed = tk[k, 2]
+    n = tk[k, 3]
+    mu = vpar[i_v, VP_MU]
+    gravity = vpar[i_v, VP_G]
+    inv_g = 1.0 / gravity
+    inv_ds = tk[k, 4]
+    inv_len = tk[k, 5]
+    thesis = cfg[CFG_FRICTION] > 0.5
+    f_drive = 0.0
+    f_res = 0.0
+    f_stat = 0.0
+    f_grav = 0.0
+    lift_vmin = -1.0
+    n_station = 0.0
+    total_m = 0.0
+    h = vpar[i_v, VP_H]
+    gv_max = -1e300
+    gv_min = 1e300
+    gl_max = 0.0
+    glo_max = 0.0
+    neg = 0.0
+    energy = 0.0
+    gv0 = 0.0
+    gl0 = 0.0
+    glo0 = 0.0
+    f = s
+    fp = 1.0
+    b = s
+    for c in range(vncar[i_v]):
+        bb = func_car_front(back, car, tk, k, c, f, fp)
+        b = bb[0]
+        sig = 0.5 * (f + b)
+        sigp = 0.5 * (fp + bb[1])
+        m = vmass[i_v, c]
+        total_m += m
+        sw = func_wrap(sig, length, inv_len, closed)
+        i = func_interval(sw, inv_ds, n)
+        w = (sw - i * ds) * inv_ds
+        dy = func_hermite_d(sc[k, i, SC_Y], sc[k, i, SC_TY], sc[k, i + 1, SC_Y],
+                            sc[k, i + 1, SC_TY], w, inv_ds)
+        ku = func_lerp(sc, k, i, w, SC_KU)
+        kb = func_lerp(sc, k, i, w, SC_KB)
+        uy = func_lerp(sc, k, i, w, SC_UY)
+        by = func_lerp(sc, k, i, w, SC_BY)
+        nu = m * (v * v * ku + gravity * uy)
+        nb = m * (v * v * kb + gravity * by)
+        nu0 = m * gravity * uy
+        nb0 = m * gravity * by
+        roll = mu * (ti.abs(nu) + ti.abs(nb))
+        roll0 = mu * (ti.abs(nu0) + ti.abs(nb0))
+        if thesis:
+            wsets = car[c, 2]
+            roll = mu * m * gravity * (wsets * ti.abs(uy) + 0.5 * wsets * ti.abs(by))
+            roll0 = roll
+            nu = nu0
+            nb = nb0
+        n_abs = ti.sqrt(nu * nu + nb * nb)
+        fg = -m * gravity * dy
+        fd_c = fg
+        fr_c = roll
+        g = func_segment(samp_seg, seg_start, n_seg, k, i, sw)
+        beh = seg_beh[k, g]
+        if beh == B_BOOST:
+            fd_c += seg_par[k, g, 3] * vpar[i_v, VP_BOOST]
+        elif beh == B_BRAKE:
+            if ti.abs(v) > seg_par[k, g, 1]:
+                fr_c += seg_par[k, g, 0] * vpar[i_v, VP_BRAKE] * n_abs
+        elif beh == B_LIFT:
+            lift_vmin = ti.max(lift_vmin, seg_par[k, g, 2] * vpar[i_v, VP_LIFT])
+        elif beh == B_STATION or beh == B_SHUTTLE:
+            n_station += 1.0
+            vmin_st = seg_par[k, g, 2] * vpar[i_v, VP_LIFT]
+            if phase == PH_ARRIVING and v > vmin_st:
+                fr_c += seg_par[k, g, 0] * vpar[i_v, VP_BRAKE] * n_abs
+            if phase == PH_DEPARTING:
+                if beh == B_SHUTTLE:
+                    fd_c += seg_par[k, g, 3] * vpar[i_v, VP_BOOST]
+                else:
+                    lift_vmin = ti.max(lift_vmin, vmin_st)
+        f_drive += fd_c * sigp
+        f_grav += fg * sigp
+        f_res += fr_c * sigp
+        f_stat += roll0 * sigp
+        if ti.static(with_g):
+            y = func_hermite(sc[k, i, SC_Y], sc[k, i, SC_TY], sc[k, i + 1, SC_Y],
+                             sc[k, i + 1, SC_TY], w, ds)
+            energy += m * (0.5 * v * v + gravity * y)
+            ty = func_lerp(sc, k, i, w, SC_TY)
+            v2 = v * v
+            gv = (v2 * (ku + h * func_lerp(sc, k, i, w, SC_DDUU)) + gravity * uy) * inv_g
+            gl = (a_t * h * func_lerp(sc, k, i, w, SC_DUB)
+                  + v2 * (kb + h * func_lerp(sc, k, i, w, SC_DDUB)) + gravity * by) * inv_g
+            glo = (a_t * (1.0 + h * func_lerp(sc, k, i, w, SC_DUT))
+                   + v2 * h * func_lerp(sc, k, i, w, SC_DDUT) + gravity * ty) * inv_g
+            gv_max = ti.max(gv_max, gv)
+            gv_min = ti.min(gv_min, gv)
+            gl_max = ti.max(gl_max, ti.abs(gl))
+            glo_max = ti.max(glo_max, ti.abs(glo))
+            if gv < 0.0:
+                neg = 1.0
+            if c == 0:
+                gv0 = (v2 * ku + gravity * uy) * inv_g
+                gl0 = (v2 * kb + gravity * by) * inv_g
+                glo0 = (a_t + gravity * ty) * inv_g
+        f = b - car[c, 1]
+        fp = bb[1]
+    f_res += 0.5 * cfg[CFG_RHO] * vpar[i_v, VP_CDA] * v * v
+    return vec18(f_drive, f_res, f_stat, lift_vmin, n_station, b, total_m, f_grav, gv_max,
+                 gv_min, gl_max, glo_max, neg, energy, gv0, gl0, glo0, 1.0)
+
+
+@ti.func
+def func_accel(ev: ti.template(), v: ti.f64) -> ti.f64:
+    """Acceleration (m/s^2) from the forces: friction opposes motion, holds at rest."""
+    a = 0.0
+    if v > 0.0:
+        a = (ev[0] - ev[1]) / ev[6]
+    elif v < 0.0:
+        a = (ev[0] + ev[1]) / ev[6]
+    else:
+        excess = ti.max(ti.abs(ev[0]) - ev[2], 0.0)
+        if ev[0] < 0.0:
+            excess = -excess
+        a = excess / ev[6]
+    return a
+
+
+
+@ti.func
+def func_gforces_difference(s: ti.f64, v: ti.f64, i_v: ti.i32, k: ti.i32, geo: ti.template(),
+                            sc: ti.template(), back: ti.template(), tk: ti.template(),
+                            car: ti.template(), vncar: ti.template(), vpar: ti.template(),
+                            vmass: ti.template(), cfg: ti.template(), gst: ti.template(),
+                            gvalid: ti.i32) -> vec10:
+    """G-forces from velocity-vector differences (thesis 4.2.5), and the energy.
+
+    Returns ``(max g_vert, min g_vert, max |g_lat|, max |g_long|, 1 if some g_vert < 0,
+    energy (J), g_vert, g_lat, g_long of car 0 at the track, 1 if the g values are valid)``.
+    The heartline point (Hermite-interpolated centreline + h x Hermite-interpolated up) of
+    every car is remembered in ``gst``; the acceleration is the second difference of its
+    positions over the last two steps, projected on the previous step's frame (valid from the
+    third step on).
+    """
+    ds = tk[k, 0]
+    length = tk[k, 1]
+    closed = tk[k, 2]
+    n = tk[k, 3]
+    gravity = vpar[i_v, VP_G]
+    inv_g = 1.0 / gravity
+    h = vpar[i_v, VP_H]
+    dt = cfg[CFG_DT]
+    gv_max = -1e300
+    gv_min = 1e300
+    gl_max = 0.0
+    glo_max = 0.0
+    neg = 0.0
+    energy = 0.0
+    gv0 = 0.0
+    gl0 = 0.0
+    glo0 = 0.0
+    valid = 1.0
+    if gvalid < 2:
+        valid = 0.0
+    f = s
+    fp = 1.0
+    for c in range(vncar[i_v]):
+        bb = func_car_front(back, car, tk, k, c, f, fp)
+        b = bb[0]
+        sig = 0.5 * (f + b)
+        m = vmass[i_v, c]
+        sw = func_wrap(sig, length, tk[k, 5], closed)
+        i = func_interval(sw, tk[k, 4], n)
+        w = (sw - i * ds) * tk[k, 4]
+        y = func_hermite(sc[k, i, SC_Y], sc[k, i, SC_TY], sc[k, i + 1, SC_Y],
+                         sc[k, i + 1, SC_TY], w, ds)
+        energy += m * (0.5 * v * v + gravity * y)
+        gv = 0.0
+        gl = 0.0
+        glo = 0.0
+        gvt = 0.0
+        glt = 0.0
+        glot = 0.0
+        p_track = func_hermite_vec(geo, k, i, w, ds, 0, 3)
+        p_up = func_hermite_vec(geo, k, i, w, ds, 6, 9)
+        for slot in ti.static(range(2)):
+            c_slot = c
+            hh = h
+            use = 1
+            if ti.static(slot == 1):
+                c_slot = MAX_CARS
+                hh = 0.0
+                if c != 0:
+                    use = 0
+            if use == 1:
+                p = p_track + hh * p_up
+                vh = vec3(0.0, 0.0, 0.0)
+                for q in ti.static(range(3)):
+                    vh[q] = (p[q] - gst[i_v, c_slot, q]) / dt
+                if gvalid >= 2:
+                    acc_v = vec3(0.0, 0.0, 0.0)
+                    for q in ti.static(range(3)):
+                        acc_v[q] = (vh[q] - gst[i_v, c_slot, 3 + q]) / dt
+                    acc_v[1] += gravity
+                    sp = func_wrap(gst[i_v, c_slot, 6], length, tk[k, 5], closed)
+                    ip = func_interval(sp, tk[k, 4], n)
+                    wp = (sp - ip * ds) * tk[k, 4]
+                    tt = func_lerp_vec(geo, k, ip, wp, 3)
+                    uu = func_lerp_vec(geo, k, ip, wp, 6)
+                    uu = (uu - uu.dot(tt) * tt).normalized()
+                    bv = uu.cross(tt)
+                    if ti.static(slot == 0):
+                        gv = acc_v.dot(uu) * inv_g
+                        gl = acc_v.dot(bv) * inv_g
+                        glo = acc_v.dot(tt) * inv_g
+                    else:
+                        gvt = acc_v.dot(uu) * inv_g
+                        glt = acc_v.dot(bv) * inv_g
+                        glot = acc_v.dot(tt) * inv_g
+                for q in ti.static(range(3)):
+                    gst[i_v, c_slot, q] = p[q]
+                    if gvalid >= 1:
+                        gst[i_v, c_slot, 3 + q] = vh[q]
+                gst[i_v, c_slot, 6] = sig
+        if valid > 0.5:
+            gv_max = ti.max(gv_max, gv)
+            gv_min = ti.min(gv_min, gv)
+            gl_max = ti.max(gl_max, ti.abs(gl))
+            glo_max = ti.max(glo_max, ti.abs(glo))
+            if gv < 0.0:
+                neg = 1.0
+        if c == 0:
+            gv0 = gvt
+            gl0 = glt
+            glo0 = glot
+        f = b - car[c, 1]
+        fp = bb[1]
+    return vec10(gv_max, gv_min, gl_max, glo_max, neg, energy, gv0, gl0, glo0, valid)

@@ -1,0 +1,203 @@
+"""Tables the physics kernels read, prepared once per run from a :class:`TrackTable` (NumPy).
+
+Everything here is geometry that does not depend on the variants: per-sample scalar
+projections of the frame, frame derivatives for the heartline, the chord-method back offsets
+of each car length, station runs, and the packed per-track numbers. Both the Taichi kernel and
+the NumPy reference (:mod:`tcoaster.physics_numpy`) read exactly these arrays.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .geometry import TrackTable
+
+STATION_IDS = (4, 5)
+#: Bisection steps of the chord solve (the bracket shrinks by 2^-40 of a car length).
+CHORD_BISECTIONS = 40
+#: Box-filter width (m) of the frame derivatives used for heartline g-forces.
+FRAME_SMOOTHING_M = 1.0
+
+
+def _periodic_gradient(a: np.ndarray, ds: float, closed: bool) -> np.ndarray:
+    """d a / d s along axis 0 (central differences; periodic for a closed track)."""
+    n = a.shape[0]
+    if closed and n > 3:
+        core = a[:-1]  # the last sample repeats the first
+        g = (np.roll(core, -1, axis=0) - np.roll(core, 1, axis=0)) / (2.0 * ds)
+        return np.concatenate([g, g[:1]], axis=0)
+    return np.gradient(a, ds, axis=0, edge_order=2) if n > 2 else \
+        np.repeat((a[1:] - a[:1]) / ds, n, axis=0)
+
+
+def hermite_position(geo: np.ndarray, ds: float, length: float, closed: bool,
+                     s: np.ndarray) -> np.ndarray:
+    """Cubic Hermite centreline point (m) at arc lengths ``s`` of one track, ``[..., 3]``.
+
+    ``geo`` is ``[S, 12]`` of that track (position, tangent, ...). Outside ``[0, length]`` an
+    open track continues straight along its end tangents.
+    """
+    n = geo.shape[0]
+    s = np.asarray(s, dtype=np.float64)
+    sw = s - length * np.floor(s / length) if closed else np.clip(s, 0.0, length)
+    i = np.clip(np.floor(sw / ds).astype(np.int64), 0, n - 2)
+    w = ((sw - i * ds) / ds)[..., None]
+    p0, m0, p1, m1 = geo[i, 0:3], geo[i, 3:6], geo[i + 1, 0:3], geo[i + 1, 3:6]
+    w2, w3 = w * w, w * w * w
+    p = ((2 * w3 - 3 * w2 + 1) * p0 + (w3 - 2 * w2 + w) * ds * m0 + (-2 * w3 + 3 * w2) * p1
+         + (w3 - w2) * ds * m1)
+    if not closed:
+        before = (s < 0.0)[..., None]
+        after = (s > length)[..., None]
+        p = np.where(before, geo[0, 0:3] + geo[0, 3:6] * s[..., None], p)
+        p = np.where(after, geo[n - 1, 0:3] + geo[n - 1, 3:6] * (s - length)[..., None], p)
+    return p
+
+
+def chord_back_offsets(geo: np.ndarray, ds: float, length: float, closed: bool, n: int,
+                       car_length: float) -> np.ndarray:
+    """Chord method (thesis 5.6.2): arc distance ``delta_i`` behind a front point at sample
+    ``i`` to the first point at Euclidean distance ``car_length`` (m), ``[n]``.
+
+    The back point is searched backwards in steps of a quarter car length from ``car_length``
+    (a chord is never longer than its arc) and refined by bisection.
+    """
+    s_f = np.arange(n, dtype=np.float64) * ds
+    s_f[-1] = length
+    p_f = hermite_position(geo, ds, length, closed, s_f)
+
+    def dist(delta):
+        return np.linalg.norm(hermite_position(geo, ds, length, closed, s_f - delta) - p_f,
+                              axis=-1)
+
+    lo = np.zeros(n)
+    hi = np.full(n, car_length)
+    found = dist(hi) >= car_length - 1e-12
+    step = 0.25 * car_length
+    for _ in range(64):
+        if found.all():
+            break
+        nxt = hi + step
+        ok = dist(nxt) >= car_length
+        lo = np.where(found, lo, hi)
+        hi = np.where(found, hi, nxt)
+        found = found | ok
+    for _ in range(CHORD_BISECTIONS):
+        mid = 0.5 * (lo + hi)
+        far = dist(mid) >= car_length
+        hi = np.where(far, mid, hi)
+        lo = np.where(far, lo, mid)
+    return hi
+
+
+def station_run_end(seg_beh: np.ndarray, seg_start: np.ndarray, n_seg: int, length: float,
+                    closed: bool) -> np.ndarray:
+    """Distance (m) from the start to the end of the station run holding each segment.
+
+    A run is a maximal chain of station / shuttle-station segments; on a closed track a run
+    through the start continues past ``length`` (the value then exceeds ``length``).
+    """
+    out = np.zeros(seg_beh.shape[0])
+    is_st = np.isin(seg_beh[:n_seg], STATION_IDS)
+    g = n_seg - 1
+    end = seg_start[n_seg]
+    if closed and is_st.all():
+        out[:n_seg] = length
+        return out
+    head_end = 0.0
+    if closed and is_st[0]:
+        j = 0
+        while j < n_seg and is_st[j]:
+            j += 1
+        head_end = seg_start[j]
+    running_end = None
+    for g in range(n_seg - 1, -1, -1):
+        if not is_st[g]:
+            running_end = None
+            continue
+        if running_end is None:
+            running_end = seg_start[g + 1]
+            if closed and g == n_seg - 1 and is_st[0]:
+                running_end = length + head_end
+        out[g] = running_end
+    del end
+    return out
+
+
+def _smooth(a: np.ndarray, ds: float, closed: bool, width: float) -> np.ndarray:
+    """Centred box average of ``a`` (axis 0) over ``width`` metres (periodic when closed)."""
+    half = int(round(0.5 * width / ds))
+    if half < 1 or a.shape[0] < 3:
+        return a
+    n = a.shape[0]
+    if closed:
+        core = a[:-1]
+        idx = (np.arange(n - 1)[:, None] + np.arange(-half, half + 1)[None, :]) % (n - 1)
+        out = core[idx].mean(axis=1)
+        return np.concatenate([out, out[:1]], axis=0)
+    idx = np.clip(np.arange(n)[:, None] + np.arange(-half, half + 1)[None, :], 0, n - 1)
+    return a[idx].mean(axis=1)
+
+
+def prepare(table: TrackTable, car_lengths: np.ndarray,
+            smoothing: float = FRAME_SMOOTHING_M) -> dict[str, np.ndarray]:
+    """Kernel-ready geometry of every track of ``table`` for the given distinct car lengths.
+
+    ``smoothing`` (m) is the box-filter width applied to ``du/ds`` and ``d2u/ds2`` (the
+    heartline terms); 0 turns it off.
+
+    Returns a dict with ``geo[K,S,12]``, ``sc[K,S,11]``, ``samp_seg[K,S]`` (int32),
+    ``back[K,n_lengths,S]``, ``tk[K,6]``, ``seg_start[K,G+1]``, ``seg_beh[K,G]`` (int32),
+    ``seg_par[K,G,4]``, ``run_end[K,G]``, ``n_seg[K]`` (int32); layouts in
+    :mod:`tcoaster.kernels.physics`.
+    """
+    k_count, s_max = table.position.shape[:2]
+    geo = np.zeros((k_count, s_max, 12))
+    sc = np.zeros((k_count, s_max, 11))
+    back = np.zeros((k_count, len(car_lengths), s_max))
+    run_end = np.zeros(table.seg_behavior.shape)
+    for k in range(k_count):
+        n = int(table.n_samples[k])
+        ds = float(table.ds[k])
+        closed = bool(table.closed[k])
+        t = table.tangent[k, :n]
+        u = table.up[k, :n]
+        b = table.binormal[k, :n]
+        du_raw = _periodic_gradient(u, ds, closed)
+        du = _smooth(du_raw, ds, closed, smoothing)
+        ddu = _smooth(_periodic_gradient(du, ds, closed), ds, closed, smoothing)
+        geo[k, :n, 0:3] = table.position[k, :n]
+        geo[k, :n, 3:6] = t
+        geo[k, :n, 6:9] = u
+        geo[k, :n, 9:12] = du_raw
+        kap = table.curvature[k, :n]
+        cols = [table.position[k, :n, 1], t[:, 1], (kap * u).sum(-1), (kap * b).sum(-1),
+                u[:, 1], b[:, 1], (du * t).sum(-1), (du * b).sum(-1), (ddu * t).sum(-1),
+                (ddu * u).sum(-1), (ddu * b).sum(-1)]
+        sc[k, :n] = np.stack(cols, axis=-1)
+        for j, cl in enumerate(car_lengths):
+            back[k, j, :n] = chord_back_offsets(geo[k, :n], ds, float(table.length[k]), closed,
+                                                n, float(cl))
+        ng = int(table.n_segments[k])
+        run_end[k] = station_run_end(table.seg_behavior[k], table.seg_start[k], ng,
+                                     float(table.length[k]), closed)
+    tk = np.stack([table.ds, table.length, table.closed.astype(np.float64),
+                   table.n_samples.astype(np.float64), 1.0 / table.ds, 1.0 / table.length],
+                  axis=-1)
+    return {
+        "geo": geo, "sc": sc, "samp_seg": np.ascontiguousarray(table.segment, dtype=np.int32),
+        "back": back, "tk": np.ascontiguousarray(tk),
+        "seg_start": np.ascontiguousarray(table.seg_start),
+        "seg_beh": np.ascontiguousarray(table.seg_behavior, dtype=np.int32),
+        "seg_par": np.ascontiguousarray(table.seg_params), "run_end": run_end,
+        "n_seg": np.ascontiguousarray(table.n_segments, dtype=np.int32),
+    }
+
+
+def segment_at(prep: dict, k: int, s: float) -> int:
+    """Segment index holding arc length ``s`` (folded on a closed track) of track ``k``."""
+    length = prep["tk"][k, 1]
+    if prep["tk"][k, 2] > 0.5:
+        s = s - length * np.floor(s / length)
+    ng = int(prep["n_seg"][k])
+    g = int(np.searchsorted(prep["seg_start"][k, 1:ng], s, side="right"))
+    return min(max(g, 0), ng - 1)
