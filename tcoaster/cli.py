@@ -51,16 +51,47 @@ def cmd_info(args) -> int:
 
 
 def cmd_demo(args) -> int:
-    """``tcoaster demo``: the main job on the bundled default track."""
+    """``tcoaster demo``: the main job on the bundled default track.
+
+    Prints the track's info and the default train's ride, then sweeps 1,000 train variants
+    (car mass x rolling resistance) and writes their table and heatmap into ``--out``.
+    """
+    from pathlib import Path
+
+    import numpy as np
+
     from .geometry import build_table
     from .info import format_info, track_info
+    from .physics import SimParams, Train, simulate
     from .resources import DEFAULT_TRACK
+    from .sweep import demo_sweep
 
     track = _load(args.track or DEFAULT_TRACK)
     _init(args)
-    info = track_info(track, build_table(track, ds=0.05))
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    table = build_table(track, ds=0.05)
+    info = track_info(track, table)
     print(f"== tcoaster {__version__} demo: {info['name']}")
     print(format_info(info))
+    ride = simulate(table, Train(), SimParams()).summary(0)
+    print("\n== ride with the default train (5 cars x 600 kg, rolling 0.015, CdA 0.5)")
+    print(f"end state {ride['end_state']}, ride time {ride['ride_time_s']:.1f} s, "
+          f"max speed {ride['max_speed_mps'] * 3.6:.1f} km/h, vertical g "
+          f"{ride['min_g_vert']:.2f} .. {ride['max_g_vert']:.2f}, |lateral g| <= "
+          f"{ride['max_abs_g_lat']:.2f}, airtime {ride['airtime_s']:.2f} s")
+    csv_path, plot_path = out / "sweep.csv", out / "sweep_ride_time.png"
+    print("\n== sweep: 1,000 variants, car mass 300..900 kg x rolling 0.005..0.04")
+    result = demo_sweep(track, str(csv_path), plot=str(plot_path))
+    states = result["end_state"]
+    done = states == "completed"
+    print(f"completed {int(done.sum())}/{len(states)}; "
+          + ", ".join(f"{s} {int((states == s).sum())}" for s in sorted(set(states.tolist()))
+                      if s != "completed"))
+    if done.any():
+        rt = np.asarray(result["ride_time_s"])[done]
+        print(f"ride time of completed rides {rt.min():.1f} .. {rt.max():.1f} s")
+    print(f"wrote {csv_path} and {plot_path}")
     return EXIT_OK
 
 
@@ -85,19 +116,26 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_info)
 
     p = sub.add_parser("demo", help="run the main job on the bundled default track",
-                       description="Prints the default track's info (the demo grows with the "
-                                   "simulator and renderer).")
+                       description="Prints the default track's info and its ride with the "
+                                   "default train, then sweeps 1,000 variants of car mass x "
+                                   "rolling resistance into OUT/sweep.csv and a heatmap.")
     p.add_argument("--track", default=None, help="another TRACK instead of the default")
+    p.add_argument("--out", default="tcoaster-demo",
+                   help="folder for the sweep table and heatmap (default ./tcoaster-demo)")
     _add_arch(p)
     p.set_defaults(func=cmd_demo)
 
     from .edit_cli import register as register_edit
     from .interchange_cli import register as register_interchange
+    from .build_cli import register as register_build
     from .mesh_cli import register as register_mesh
+    from .physics_cli import register as register_physics
 
+    register_physics(sub, _add_arch)
     register_edit(sub)
     register_interchange(sub, _add_arch)
     register_mesh(sub, _add_arch)
+    register_build(sub, _add_arch)
     return parser
 
 
