@@ -413,6 +413,11 @@ def readme(rows: list[tuple[str, Track, dict]]) -> str:
                      f"{tr.n_segments} | {geo['length']:.1f} | {geo['y_min']:.1f} / "
                      f"{geo['y_max']:.1f} | {', '.join(tr.behaviors_used())} | "
                      f"{TRACKS[fname][1]} |")
+    lines += ["", "## Prefab elements", "",
+              "`elements/*.coaster` are open pieces from the element library "
+              "(`tcoaster.elements.write_prefabs`, see `docs/elements.md`), each starting at the "
+              "origin heading +x with up +y, ready for `tcoaster edit TRACK attach FILE`: "
+              "`camelback`, `circular_loop`, `clothoid_loop`, `heartline_roll`, `zero_g_roll`."]
     return "\n".join(lines) + "\n"
 
 
