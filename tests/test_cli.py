@@ -116,10 +116,16 @@ def test_version_and_help(capsys):
     assert main([]) == 2
 
 
-def test_demo_prints_default_track_info(capsys):
-    code, out, _ = run(capsys, "demo")
+def test_demo_runs_info_ride_and_sweep(capsys, tmp_path):
+    code, out, _ = run(capsys, "demo", "--out", str(tmp_path))
     assert code == 0
     assert "tcoaster Classic" in out and "length:" in out
+    assert "end state completed" in out
+    assert "completed " in out and "/1000" in out
+    lines = (tmp_path / "sweep.csv").read_text().splitlines()
+    assert len(lines) == 1001 and "car-mass" in lines[0] and "rolling" in lines[0]
+    png = (tmp_path / "sweep_ride_time.png").read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n"
 
 
 def test_console_script_with_gpu_falls_back_to_cpu_with_one_warning(tmp_path):
