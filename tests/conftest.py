@@ -18,6 +18,13 @@ def taichi_cpu():
     runtime.init("cpu")
 
 
+def cli(argv) -> int:
+    """Run ``tcoaster ARGV`` in-process (paths may be Path objects); returns the exit code."""
+    from tcoaster.cli import main
+
+    return main([str(a) for a in argv])
+
+
 def straight(length: float = 20.0, y: float = 1.0, aux: tuple[float, float] = (1 / 3, 2 / 3),
              **seg_kwargs) -> Track:
     """An open straight track along +x (aux points at the given fractions of the length)."""

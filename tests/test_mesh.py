@@ -1,7 +1,6 @@
 """Track mesh: thesis Table 5.1, extrusion, sleepers, supports, LOD switching, export, CLI."""
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import struct
@@ -9,14 +8,12 @@ import struct
 import numpy as np
 import pytest
 
-from conftest import helix, random_track, straight, vertical_loop
+from conftest import cli, helix, random_track, straight, vertical_loop
 from tcoaster import Segment, Track, build_table
-from tcoaster.errors import OptionError
 from tcoaster.io import write_track
 from tcoaster.io.mesh_export import export_mesh
 from tcoaster.lod import segline_levels, select_lod
 from tcoaster.mesh import build_track_mesh, ground_part, sleeper_positions
-from tcoaster.mesh_cli import register
 from tcoaster.styles import resolve_style
 
 
@@ -25,20 +22,8 @@ def triangular():
     return resolve_style("triangular")
 
 
-def _parser():
-    parser = argparse.ArgumentParser()
-    sub = parser.add_subparsers()
-
-    def add_arch(p):
-        p.add_argument("--arch", default="cpu")
-
-    register(sub, add_arch)
-    return parser
-
-
 def _run(argv):
-    args = _parser().parse_args(argv)
-    return args.func(args)
+    return cli(argv)
 
 
 # -- thesis Table 5.1 --------------------------------------------------------------------------
@@ -416,15 +401,17 @@ def test_export_obj_ply_glb_parse_back(tmp_path, capsys):
     assert info["triangles"] == nt and info["parts"]["ground"] == 2
 
 
-def test_mesh_cli_errors(tmp_path):
+@pytest.mark.parametrize("argv, needle", [
+    (["mesh", "{t}", "-o", "{d}/x.stl"], r".obj, .ply or .glb"),
+    (["mesh", "{t}", "-o", "{d}/x.obj", "--lod", "7"], "--lod"),
+    (["lod", "{t}", "--style", "nope"], "--style"),
+])
+def test_mesh_cli_errors(tmp_path, capsys, argv, needle):
     track_path = tmp_path / "t.coaster"
     write_track(straight(10.0), track_path)
-    with pytest.raises(OptionError, match=r"\.obj, \.ply or \.glb"):
-        _run(["mesh", str(track_path), "-o", str(tmp_path / "x.stl")])
-    with pytest.raises(OptionError, match="--lod"):
-        _run(["mesh", str(track_path), "-o", str(tmp_path / "x.obj"), "--lod", "7"])
-    with pytest.raises(OptionError, match="--style"):
-        _run(["lod", str(track_path), "--style", "nope"])
+    code = _run([a.format(t=track_path, d=tmp_path) for a in argv])
+    err = capsys.readouterr().err
+    assert code == 2 and needle in err and err.count("\n") == 1
     assert not (tmp_path / "x.obj").exists()
 
 

@@ -1,16 +1,15 @@
 """NoLimits 2 CSV interchange: export layout, import fitting and roll recovery, bad files, CLI."""
 from __future__ import annotations
 
-import argparse
 import io
 import math
 
 import numpy as np
 import pytest
 
-from conftest import helix, vertical_loop
+from conftest import cli, helix, vertical_loop
 from tcoaster import Segment, Track
-from tcoaster.errors import OptionError, TcoasterError, TrackFormatError
+from tcoaster.errors import OptionError, TrackFormatError
 from tcoaster.geometry import build_table
 from tcoaster.io import read_track, write_track
 from tcoaster.io.nl2csv import (DEFAULT_SPACING_M, HEADER, HEADER_LINE, export_nl2csv,
@@ -294,29 +293,13 @@ def test_read_reports_the_file_name(tmp_path):
 
 
 # -- CLI ----------------------------------------------------------------------------------------
-def _parser() -> argparse.ArgumentParser:
-    from tcoaster.interchange_cli import register
-
-    def add_arch(p):
-        p.add_argument("--arch", choices=["cpu", "gpu"], default="cpu")
-
-    parser = argparse.ArgumentParser(prog="tcoaster")
-    register(parser.add_subparsers(dest="command"), add_arch)
-    return parser
-
-
-def run_cli(argv) -> int:
-    args = _parser().parse_args([str(a) for a in argv])
-    return args.func(args)
-
-
 def test_cli_export_import(tmp_path, capsys):
     csv_path = tmp_path / "loop.csv"
-    assert run_cli(["export", bundled_tracks()["loop"], "-o", csv_path, "--format", "nl2csv",
+    assert cli(["export", bundled_tracks()["loop"], "-o", csv_path, "--format", "nl2csv",
                     "--spacing", "0.5"]) == 0
     assert csv_path.read_text().startswith(EXPECTED_HEADER + "\n")
     out = tmp_path / "loop.coaster"
-    assert run_cli(["import", csv_path, "-o", out, "--name", "Back again", "--json"]) == 0
+    assert cli(["import", csv_path, "-o", out, "--name", "Back again", "--json"]) == 0
     import json
 
     summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
@@ -330,8 +313,7 @@ def test_cli_import_error_leaves_output_untouched(tmp_path):
     bad.write_text(_text(_rows(2)))
     out = tmp_path / "out.coaster"
     out.write_text("keep")
-    with pytest.raises(TcoasterError):
-        run_cli(["import", bad, "-o", out])
+    assert cli(["import", bad, "-o", out]) == 2
     assert out.read_text() == "keep"
     with pytest.raises(SystemExit):
-        _parser().parse_args(["export", "loop", "-o", "x.csv", "--format", "obj"])
+        cli(["export", "loop", "-o", "x.csv", "--format", "obj"])

@@ -1,14 +1,13 @@
 """Track validation: one hand-made bad track per finding kind, bundled tracks clean, CLI."""
 from __future__ import annotations
 
-import argparse
 import json
 import math
 
 import numpy as np
 import pytest
 
-from conftest import arc_segments, helix, straight, vertical_loop
+from conftest import arc_segments, cli, helix, straight, vertical_loop
 from tcoaster import Segment, Track
 from tcoaster.errors import OptionError
 from tcoaster.geometry import build_table
@@ -146,34 +145,18 @@ def test_bad_thresholds(kwargs):
         validate(straight(), **kwargs)
 
 
-def _parser() -> argparse.ArgumentParser:
-    from tcoaster.interchange_cli import register
-
-    def add_arch(p):
-        p.add_argument("--arch", choices=["cpu", "gpu"], default="cpu")
-
-    parser = argparse.ArgumentParser(prog="tcoaster")
-    register(parser.add_subparsers(dest="command"), add_arch)
-    return parser
-
-
-def run_cli(argv) -> int:
-    args = _parser().parse_args([str(a) for a in argv])
-    return args.func(args)
-
-
 def test_cli_validate(tmp_path, capsys):
-    assert run_cli(["validate", "default"]) == 0
+    assert cli(["validate", "default"]) == 0
     assert capsys.readouterr().out.strip().endswith("clean")
-    assert run_cli(["validate", "loop", "--json"]) == 0
+    assert cli(["validate", "loop", "--json"]) == 0
     assert json.loads(capsys.readouterr().out) == {"findings": [], "clean": True}
     bad = tmp_path / "dip.coaster"
     write_track(Track("dip", (Segment((0, 1, 0), (5, -1, 0), (15, -1, 0), (20, 1, 0)),)), bad)
-    assert run_cli(["validate", bad, "--json"]) == 1
+    assert cli(["validate", bad, "--json"]) == 1
     out = json.loads(capsys.readouterr().out)
     assert out["clean"] is False and [f["kind"] for f in out["findings"]] == ["below_ground"]
-    assert run_cli(["validate", bad]) == 1
+    assert cli(["validate", bad]) == 1
     assert "below_ground" in capsys.readouterr().out
-    assert run_cli(["validate", "loop", "--max-curvature", "0.05"]) == 1
+    assert cli(["validate", "loop", "--max-curvature", "0.05"]) == 1
     with pytest.raises(SystemExit):
-        _parser().parse_args(["validate", "loop", "--clearance", "-1"])
+        cli(["validate", "loop", "--clearance", "-1"])
