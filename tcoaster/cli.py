@@ -92,6 +92,15 @@ def cmd_demo(args) -> int:
         rt = np.asarray(result["ride_time_s"])[done]
         print(f"ride time of completed rides {rt.min():.1f} .. {rt.max():.1f} s")
     print(f"wrote {csv_path} and {plot_path}")
+    if args.video_seconds > 0:
+        from .render.ride import render_ride
+
+        video = out / "ride.mp4"
+        print(f"\n== on-ride video: {args.video_seconds:g} s at 1280x720, 30 fps")
+        made = render_ride(track, str(video), camera="onride", duration=args.video_seconds,
+                           progress=True, quiet=True)
+        print(f"wrote {video} ({made['frames']} frames, {made['encoder']}, "
+              f"{made['render_fps']:.1f} frames/s)")
     return EXIT_OK
 
 
@@ -117,11 +126,14 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("demo", help="run the main job on the bundled default track",
                        description="Prints the default track's info and its ride with the "
-                                   "default train, then sweeps 1,000 variants of car mass x "
-                                   "rolling resistance into OUT/sweep.csv and a heatmap.")
+                                   "default train, sweeps 1,000 variants of car mass x rolling "
+                                   "resistance into OUT/sweep.csv and a heatmap, and renders a "
+                                   "20 s on-ride video OUT/ride.mp4.")
     p.add_argument("--track", default=None, help="another TRACK instead of the default")
     p.add_argument("--out", default="tcoaster-demo",
-                   help="folder for the sweep table and heatmap (default ./tcoaster-demo)")
+                   help="folder for the sweep table, heatmap and video (default ./tcoaster-demo)")
+    p.add_argument("--video-seconds", type=float, default=20.0,
+                   help="length of the on-ride video in s (default 20; 0 = no video)")
     _add_arch(p)
     p.set_defaults(func=cmd_demo)
 
@@ -130,12 +142,14 @@ def build_parser() -> argparse.ArgumentParser:
     from .build_cli import register as register_build
     from .mesh_cli import register as register_mesh
     from .physics_cli import register as register_physics
+    from .render_cli import register as register_render
 
     register_physics(sub, _add_arch)
     register_edit(sub)
     register_interchange(sub, _add_arch)
     register_mesh(sub, _add_arch)
     register_build(sub, _add_arch)
+    register_render(sub, _add_arch)
     return parser
 
 

@@ -117,7 +117,7 @@ def test_version_and_help(capsys):
 
 
 def test_demo_runs_info_ride_and_sweep(capsys, tmp_path):
-    code, out, _ = run(capsys, "demo", "--out", str(tmp_path))
+    code, out, _ = run(capsys, "demo", "--out", str(tmp_path), "--video-seconds", "0.5")
     assert code == 0
     assert "tcoaster Classic" in out and "length:" in out
     assert "end state completed" in out
@@ -126,6 +126,11 @@ def test_demo_runs_info_ride_and_sweep(capsys, tmp_path):
     assert len(lines) == 1001 and "car-mass" in lines[0] and "rolling" in lines[0]
     png = (tmp_path / "sweep_ride_time.png").read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n"
+    import cv2
+
+    video = cv2.VideoCapture(str(tmp_path / "ride.mp4"))
+    assert int(video.get(cv2.CAP_PROP_FRAME_COUNT)) == 15
+    assert (video.get(cv2.CAP_PROP_FRAME_WIDTH), video.get(cv2.CAP_PROP_FRAME_HEIGHT)) == (1280, 720)
 
 
 def test_console_script_with_gpu_falls_back_to_cpu_with_one_warning(tmp_path):

@@ -1,2 +1,3 @@
-"""Headless rendering: the Taichi rasterizer (:mod:`tcoaster.render.raster`) and, later,
-cameras, scene assembly, HUD and video output. Conventions: docs/rendering.md."""
+"""Headless rendering (docs/rendering.md): the Taichi rasterizer (:mod:`.raster`), cameras
+(:mod:`.cameras`), the world and train (:mod:`.scene`), the HUD (:mod:`.hud`), frame writers
+(:mod:`.video`) and whole rides (:mod:`.ride`, ``tcoaster render``)."""

@@ -1,0 +1,370 @@
+"""``render_ride``: a ride rendered to a video, PNG frames or a still (``tcoaster render``).
+
+The ride's timing comes from the simulator: :func:`tcoaster.physics.simulate` with
+``trace=True`` gives the first car's front arc length ``s``, speed and g-forces every 10 ms;
+frame ``f`` at ``t = f / fps`` interpolates them linearly (before the first trace row, at
+``t < 10 ms``, the first row is used; after the train's end state the last row is held, so
+the train stands still). The train is the style's car, ``cars`` of them, placed by the chord
+method (:mod:`tcoaster.render.scene`); its length in the simulation is the style car's
+measured length, so physics and picture agree.
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+import sys
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import OptionError, TcoasterError
+from . import cameras as cams
+from .scene import CAR_GAP, RideScene, TrackPath, car_frames
+
+CAMERAS = ("onride", "chase", "free", "top", "front", "side")
+#: Sun direction (towards the sun) and lighting of ride renders.
+SUN_DIR = (0.4, 1.0, 0.3)
+SUN_INTENSITY, AMBIENT = 0.7, 0.35
+#: Frames per LOD selection batch.
+LOD_BATCH = 256
+
+
+@dataclass(frozen=True)
+class RideTiming:
+    """Per frame: time ``t`` (s), the first car's front arc length ``s`` (m, unwrapped on a
+    closed track), speed ``v`` (m/s), the max |v| so far, and the first car's g-forces at the
+    track (``g_vert``, ``g_lat``, ``g_long``); ``ride_time`` (s) and ``end_state`` of the run."""
+
+    t: np.ndarray
+    s: np.ndarray
+    v: np.ndarray
+    max_v: np.ndarray
+    g_vert: np.ndarray
+    g_lat: np.ndarray
+    g_long: np.ndarray
+    ride_time: float
+    end_state: str
+
+
+def simulate_ride(table, train, params):
+    """Run the simulator with a trace; returns ``(rows [n, 14], summary dict)``."""
+    from ..physics import simulate
+
+    res = simulate(table, train, params, trace=True)
+    return res.trace_rows(0), res.summary(0)
+
+
+def ride_timing(rows: np.ndarray, summary: dict, frame_times: np.ndarray, length: float,
+                closed: bool) -> RideTiming:
+    """Interpolate the trace ``rows`` (columns :data:`tcoaster.physics.TRACE_COLUMNS`) at
+    ``frame_times`` (s)."""
+    from ..physics import TRACE_COLUMNS
+
+    if rows.shape[0] == 0:
+        raise TcoasterError("render: the simulation ended before its first trace row "
+                            f"({summary.get('end_state')}); nothing to time the ride by")
+    col = {name: rows[:, i] for i, name in enumerate(TRACE_COLUMNS)}
+    t, s = col["t"], col["s"].copy()
+    if closed and len(s) > 1:  # the trace folds s into [0, L): unwrap it
+        jumps = np.diff(s)
+        s[1:] += length * np.cumsum(np.where(jumps < -0.5 * length, 1.0,
+                                             np.where(jumps > 0.5 * length, -1.0, 0.0)))
+    speed = np.abs(col["v"])
+
+    def at(a):
+        return np.interp(frame_times, t, a)
+
+    return RideTiming(np.asarray(frame_times, dtype=np.float64), at(s), at(col["v"]),
+                      at(np.maximum.accumulate(speed)), at(col["g_vert"]), at(col["g_lat"]),
+                      at(col["g_long"]), float(summary["ride_time_s"]),
+                      str(summary["end_state"]))
+
+
+def rider_pose(style) -> tuple[float, float]:
+    """The on-ride rider in the first car: ``(back, eye_offset)`` — the rider sits ``back``
+    = a third of the car's length behind its front, the eye ``eye_offset`` metres along the
+    up vector = 1 m above the car's floor (its lowest local y; 1.1 m for the default box,
+    negative for a car hanging below the rails)."""
+    return style.car.length / 3.0, float(style.car.vertices[:, 1].min()) + 1.0
+
+
+def parse_size(text: str) -> tuple[int, int]:
+    """``"WxH"`` -> ``(W, H)``, both positive integers (OptionError otherwise)."""
+    try:
+        w, h = (int(x) for x in str(text).lower().split("x"))
+    except ValueError:
+        raise OptionError(f"--size: expected WIDTHxHEIGHT like 1280x720, found "
+                          f"{text!r}") from None
+    if w < 1 or h < 1 or w > 16384 or h > 16384:
+        raise OptionError(f"--size: expected 1..16384 pixels each way, found {text!r}")
+    return w, h
+
+
+def _load_track(track):
+    from ..track import Track
+
+    if isinstance(track, Track):
+        return track
+    from ..io import read_track
+    from ..resources import resolve_track
+
+    return read_track(resolve_track(track))
+
+
+def _style(style, track):
+    from ..resources import bundled_styles
+    from ..styles import Style, resolve_style
+
+    if isinstance(style, Style):
+        return style
+    if style:
+        return resolve_style(style)
+    try:
+        return resolve_style(track.style)
+    except OptionError:
+        if track.style in bundled_styles():
+            raise
+        print(f"tcoaster: warning: the track's style {track.style!r} is not bundled; "
+              "using 'default'", file=sys.stderr)
+        return resolve_style("default")
+
+
+def _check_number(value, name: str, *, positive=False, integer=False):
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise OptionError(f"--{name}: expected a number, found {value!r}")
+    if not math.isfinite(float(value)) or (positive and value <= 0):
+        raise OptionError(f"--{name}: expected a number > 0, found {value}")
+    if integer and int(value) != value:
+        raise OptionError(f"--{name}: expected an integer, found {value}")
+    return value
+
+
+def render_ride(track, out: str, *, camera: str = "onride", eye=None, yaw: float | None = None,
+                pitch: float | None = None, zoom: float = 1.0, camera_path=None,
+                size=(1280, 720), fps: float = 30.0, duration: float | None = None,
+                frames: int | None = None, style=None, lod="auto", ssaa: int = 1,
+                hud: bool = True, world: bool = True, train: bool = True,
+                dump_cameras: str | None = None, cars: int = 5, car_mass: float = 600.0,
+                rolling: float | None = None, drag: float | None = None,
+                initial_speed: float | None = None, design: str = "atomic",
+                progress: bool = True, quiet: bool = False) -> dict:
+    """Render a ride of ``track`` to ``out`` (``.mp4``, a ``%05d.png`` pattern, or ``.png``).
+
+    Parameters
+    ----------
+    track : Track or str
+        A track, a ``.coaster`` path or a bundled track name.
+    out : str
+        Output path (:mod:`tcoaster.render.video`).
+    camera : {"onride", "chase", "free", "top", "front", "side"}
+        Camera mode (:mod:`tcoaster.render.cameras`); ``camera_path`` overrides it.
+    eye, yaw, pitch : free camera position (m) and angles (degrees); without all three the
+        free camera looks at the track's centre from above and in front of it.
+    zoom : float
+        Orthographic magnification (> 0).
+    camera_path : str or list, optional
+        A keyframe JSON file or parsed keyframes (:func:`cameras.parse_camera_path`).
+    size : (int, int) or "WxH"
+    fps : float
+    duration, frames : the video's length (seconds or frames; at most one). Neither: the
+        whole ride until the simulator's end state (one frame for a single ``.png``).
+    style : str or Style, optional
+        Style name or file (default: the track's).
+    lod : "auto" or int
+        ``auto``: per frame by the camera's distance (:func:`tcoaster.lod.select_lod`; level 0
+        for the orthographic views); an int draws that whole level.
+    ssaa : {1, 2}
+    hud, world, train : draw the HUD / the ground and sky / the cars.
+    dump_cameras : str, optional
+        JSON file: a list with one ``{"frame", "t", "s_front", "eye", "view", "proj",
+        "width", "height"}`` per frame (row-major OpenGL 4×4; ``s_front``: the first car's
+        front arc length, m, unwrapped).
+    cars, car_mass, rolling, drag, initial_speed : physics (:class:`tcoaster.physics.SimParams`
+        defaults where None).
+    design : rasterizer design (``"atomic"`` or ``"tiled"``).
+    progress : bool
+        tqdm progress bar on stderr.
+
+    Returns
+    -------
+    dict
+        ``output``, ``encoder``, ``frames``, ``width``, ``height``, ``fps``, ``seconds``
+        (wall time of the frame loop incl. encoding), ``render_fps``, ``triangles``
+        (median drawn per frame), ``ride_time_s``, ``end_state``.
+    """
+    from .. import runtime
+    from ..geometry import build_table
+    from ..mesh import build_track_mesh
+    from ..physics import SimParams, Train
+    from .hud import draw_hud
+    from .raster import Rasterizer
+    from .video import FrameWriter, output_kind
+
+    # -- options ---------------------------------------------------------------------------------
+    width, height = parse_size(size) if isinstance(size, str) else (int(size[0]), int(size[1]))
+    if width < 1 or height < 1:
+        raise OptionError(f"--size: expected positive sizes, found {width}x{height}")
+    kind = output_kind(out)
+    keyframes = None
+    if camera_path is not None:
+        keyframes = cams.load_camera_path(camera_path) if isinstance(
+            camera_path, (str, os.PathLike)) else cams.parse_camera_path(camera_path)
+        camera = "path"
+    elif camera not in CAMERAS:
+        raise OptionError(f"--camera: expected one of {', '.join(CAMERAS)}, found {camera!r}")
+    _check_number(fps, "fps", positive=True)
+    _check_number(duration, "duration", positive=True)
+    _check_number(frames, "frames", positive=True, integer=True)
+    _check_number(zoom, "zoom", positive=True)
+    if duration is not None and frames is not None:
+        raise OptionError("--duration and --frames: expected at most one of them")
+    if ssaa not in (1, 2):
+        raise OptionError(f"--ssaa: expected 1 or 2, found {ssaa!r}")
+    _check_number(cars, "cars", positive=True, integer=True)
+    if isinstance(lod, str) and lod != "auto":
+        try:
+            lod = int(lod)
+        except ValueError:
+            raise OptionError(f"--lod: expected auto, 0, 1 or 2, found {lod!r}") from None
+    if kind == "png" and frames is None and duration is None:
+        frames = 1
+    if kind == "png" and (frames or 0) > 1 or kind == "png" and duration is not None \
+            and round(duration * fps) > 1:
+        raise OptionError(f"{out}: a single .png holds one frame (use --frames 1, or a "
+                          "pattern like frames/%05d.png)")
+
+    if dump_cameras:
+        d = os.path.dirname(os.path.abspath(os.fspath(dump_cameras)))
+        if not os.path.isdir(d):
+            raise OptionError(f"--dump-cameras: the directory {d} does not exist")
+    trk = _load_track(track)
+    sty = _style(style, trk)
+    if lod != "auto" and not 0 <= int(lod) < sty.n_levels:
+        raise OptionError(f"--lod: expected auto or a level in 0..{sty.n_levels - 1} for "
+                          f"style {sty.name}, found {lod}")
+    runtime.ensure_init()
+
+    # -- track, mesh, physics ----------------------------------------------------------------------
+    table = build_table(trk, ds=0.05)
+    mesh = build_track_mesh(table, sty)
+    path = TrackPath(table)
+    car_length = sty.car.length
+    n_cars = int(cars)
+    train_obj = Train.uniform(n_cars, float(car_mass), car_length, CAR_GAP)
+    phys = {k: float(v) for k, v in (("rolling", rolling), ("drag", drag),
+                                     ("initial_speed", initial_speed)) if v is not None}
+    sim_duration = 600.0
+    if frames is not None:
+        sim_duration = frames / fps + 1.0
+    elif duration is not None:
+        sim_duration = duration + 1.0
+    rows, summary = simulate_ride(table, train_obj, SimParams(duration=sim_duration, **phys))
+    if frames is not None:
+        n_frames = int(frames)
+    elif duration is not None:
+        n_frames = max(1, int(round(duration * fps)))
+    else:
+        n_frames = int(math.floor(float(summary["ride_time_s"]) * fps)) + 1
+    timing = ride_timing(rows, summary, np.arange(n_frames) / fps, path.length, path.closed)
+
+    scene = RideScene(mesh, path, world=world, n_cars=n_cars if train else 0)
+    aspect = width / height
+    far = max(2000.0, 4.0 * scene.extent)
+    lo, hi = scene.track_bounds()
+    rider_back, eye_offset = rider_pose(sty)
+
+    # -- cameras ----------------------------------------------------------------------------------
+    free_args = None
+    if camera == "free":
+        if eye is None and yaw is None and pitch is None:
+            c, e = scene.center, max(scene.extent, 20.0)
+            eye_default = c + np.array([0.0, 0.25 * e, 0.6 * e])
+            free_args = (eye_default, 0.0, -math.degrees(math.atan2(0.25, 0.6)))
+        else:
+            if eye is None:
+                raise OptionError("--eye: expected X Y Z with --yaw/--pitch")
+            free_args = (np.asarray(eye, dtype=np.float64), float(yaw or 0.0),
+                         float(pitch or 0.0))
+    ortho = None
+    if camera in cams.ORTHO_VIEWS:
+        ortho = cams.ortho_camera(camera, lo, hi, aspect, float(zoom))
+
+    frame_cams, car_s = [], []
+    for f in range(n_frames):
+        sf = float(timing.s[f])
+        fs, bs, _, _ = car_frames(path, sf, n_cars, car_length, CAR_GAP)
+        car_s.append((sf, float(bs[-1])))
+        if camera == "onride":
+            cam = cams.onride_camera(path, sf - rider_back, eye_offset, aspect, far)
+        elif camera == "chase":
+            cam = cams.chase_camera(path, sf, float(bs[-1]), aspect, far)
+        elif camera == "free":
+            cam = cams.free_camera(*free_args, aspect=aspect, far=far)
+        elif camera == "path":
+            cam = cams.path_camera(keyframes, float(timing.t[f]), aspect, far)
+        else:
+            cam = ortho
+        frame_cams.append(cam)
+
+    # -- frames -----------------------------------------------------------------------------------
+    rast = Rasterizer(width, height, ssaa=int(ssaa), design=design)
+    buf = np.empty((height, width, 3), dtype=np.uint8)
+    use_auto = lod == "auto" and camera not in cams.ORTHO_VIEWS
+    fixed_level = 0 if lod == "auto" else int(lod)
+    selections: list = []
+    tri_counts = []
+    from tqdm import tqdm
+
+    t0 = time.perf_counter()
+    with FrameWriter(out, width, height, fps, quiet=quiet) as writer:
+        bar = tqdm(total=n_frames, unit="frame", file=sys.stderr, disable=not progress,
+                   desc="render", leave=False)
+        try:
+            for f in range(n_frames):
+                cam = frame_cams[f]
+                if use_auto and f % LOD_BATCH == 0:
+                    from ..lod import select_lod
+
+                    eyes = np.array([c.eye for c in frame_cams[f:f + LOD_BATCH]])
+                    selections = select_lod(mesh, eyes)
+                scene.place_train(car_s[f][0],
+                                  hide_first_car_if_inside=cam.eye if camera == "onride"
+                                  else None)
+                idx = scene.indices(selection=selections[f % LOD_BATCH]) if use_auto else \
+                    scene.indices(level=fixed_level)
+                tri_counts.append(len(idx))
+                img = rast.render(scene.vertices, scene.normals, scene.colors, idx, cam.view,
+                                  cam.proj, sun_dir=SUN_DIR, sun_intensity=SUN_INTENSITY,
+                                  ambient=AMBIENT, fog=scene.fog(),
+                                  background=scene.background(),
+                                  cull_backfaces=sty.backface_culling, out=buf)
+                if hud:
+                    draw_hud(img, 3.6 * abs(timing.v[f]), 3.6 * timing.max_v[f],
+                             timing.g_vert[f], timing.g_lat[f], timing.g_long[f])
+                writer.write(img)
+                bar.update(1)
+        finally:
+            bar.close()
+        encoder = writer.encoder
+    seconds = time.perf_counter() - t0
+
+    if dump_cameras:
+        from ..io.atomic import atomic_write_text
+
+        entries = [{"frame": f, "t": float(timing.t[f]), "s_front": float(timing.s[f]),
+                    "eye": [float(x) for x in c.eye],
+                    "view": np.asarray(c.view, dtype=float).tolist(),
+                    "proj": np.asarray(c.proj, dtype=float).tolist(),
+                    "width": width, "height": height}
+                   for f, c in enumerate(frame_cams)]
+        atomic_write_text(dump_cameras, json.dumps(entries))
+    return {"output": os.fspath(out), "encoder": encoder, "frames": n_frames, "width": width,
+            "height": height, "fps": float(fps), "seconds": seconds,
+            "render_fps": n_frames / seconds if seconds > 0 else float("inf"),
+            "triangles": int(np.median(tri_counts)) if tri_counts else 0,
+            "camera": camera, "style": sty.name, "lod": lod,
+            "ride_time_s": timing.ride_time, "end_state": timing.end_state}

@@ -1,0 +1,83 @@
+"""``tcoaster render TRACK -o OUT`` (``docs/rendering.md``, "Rides").
+
+:func:`register` adds the subcommand to the main parser's subparsers; the handler returns 0 and
+raises :class:`~tcoaster.errors.TcoasterError` (OptionError for bad options) for the CLI's
+one-line report. Option values are checked by :func:`tcoaster.render.ride.render_ride`, not by
+argparse, so every bad value is one ``OptionError`` line.
+"""
+from __future__ import annotations
+
+import argparse
+from typing import Callable
+
+EXIT_OK = 0
+
+
+def cmd_render(args) -> int:
+    """Render a ride of ``args.track`` to ``args.output``."""
+    from . import runtime
+    from .render.ride import parse_size, render_ride
+
+    size = parse_size(args.size)
+    runtime.init(getattr(args, "arch", "cpu") or "cpu")
+    info = render_ride(
+        args.track, args.output, camera=args.camera, eye=args.eye, yaw=args.yaw,
+        pitch=args.pitch, zoom=args.zoom, camera_path=args.camera_path, size=size, fps=args.fps,
+        duration=args.duration, frames=args.frames, style=args.style, lod=args.lod,
+        ssaa=args.ssaa, hud=not args.no_hud, world=not args.no_world, train=not args.no_train,
+        dump_cameras=args.dump_cameras, cars=args.cars, car_mass=args.car_mass,
+        rolling=args.rolling, drag=args.drag, initial_speed=args.initial_speed,
+        progress=not args.quiet, quiet=args.quiet)
+    if not args.quiet:
+        print(f"wrote {info['output']}: {info['frames']} frames {info['width']}x{info['height']} "
+              f"at {info['fps']:g} fps ({info['encoder']}; camera {info['camera']}, style "
+              f"{info['style']}, LOD {info['lod']}, median {info['triangles']} triangles) in "
+              f"{info['seconds']:.1f} s = {info['render_fps']:.1f} frames/s")
+    return EXIT_OK
+
+
+def register(sub, add_arch: Callable[[argparse.ArgumentParser], None]) -> None:
+    """Add ``render`` to the subparsers ``sub``."""
+    p = sub.add_parser(
+        "render", help="render a ride to .mp4, PNG frames or a .png still",
+        description="Render a ride headlessly with the Taichi rasterizer. The ride's timing "
+                    "comes from the simulator. OUT: .mp4 (H.264 via imageio-ffmpeg, else mp4v "
+                    "via OpenCV), a pattern like frames/%%05d.png, or a .png still.")
+    p.add_argument("track", metavar="TRACK")
+    p.add_argument("-o", "--output", required=True, metavar="OUT")
+    p.add_argument("--camera", default="onride", metavar="MODE",
+                   help="onride (default), chase, free, top, front, side")
+    p.add_argument("--eye", type=float, nargs=3, metavar=("X", "Y", "Z"), default=None,
+                   help="free camera position (m)")
+    p.add_argument("--yaw", type=float, default=None,
+                   help="free camera yaw (deg; 0 looks along -z, 90 along -x)")
+    p.add_argument("--pitch", type=float, default=None,
+                   help="free camera pitch (deg, limited to +-80)")
+    p.add_argument("--zoom", type=float, default=1.0,
+                   help="orthographic magnification (default 1: the whole track)")
+    p.add_argument("--camera-path", default=None, metavar="FILE.json",
+                   help="keyframes [{t, eye, target}, ...] interpolated linearly (overrides "
+                        "--camera)")
+    p.add_argument("--size", default="1280x720", metavar="WxH", help="default 1280x720")
+    p.add_argument("--fps", type=float, default=30.0, help="frames per second (default 30)")
+    length = p.add_mutually_exclusive_group()
+    length.add_argument("--duration", type=float, default=None, metavar="S",
+                        help="seconds (default: the whole ride)")
+    length.add_argument("--frames", type=int, default=None, metavar="N", help="frame count")
+    p.add_argument("--style", default=None, help="style name or .toml (default: the track's)")
+    p.add_argument("--lod", default="auto", metavar="auto|N",
+                   help="auto (by distance, default) or a fixed level")
+    p.add_argument("--ssaa", type=int, default=1, help="1 or 2 (2x2 supersampling)")
+    p.add_argument("--no-hud", action="store_true", help="no speed / g-force overlay")
+    p.add_argument("--no-world", action="store_true", help="black background, no ground or sky")
+    p.add_argument("--no-train", action="store_true", help="do not draw the cars")
+    p.add_argument("--dump-cameras", default=None, metavar="FILE.json",
+                   help="write each frame's view and proj matrices (row-major OpenGL 4x4)")
+    p.add_argument("--cars", type=int, default=5, help="cars in the train (default 5)")
+    p.add_argument("--car-mass", type=float, default=600.0, help="kg per loaded car")
+    p.add_argument("--rolling", type=float, default=None, help="rolling coefficient")
+    p.add_argument("--drag", type=float, default=None, help="drag area CdA (m^2)")
+    p.add_argument("--initial-speed", type=float, default=None, help="m/s")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar or summary")
+    add_arch(p)
+    p.set_defaults(func=cmd_render)
