@@ -84,6 +84,7 @@ def kernel_simulate(geo: f64_3d, sc: f64_3d, samp_seg: i32_2d, back: f64_3d, tk:
         integ = ti.cast(cfg[CFG_INTEGRATOR], ti.i32)
         evc = vec18(0.0)
         have_evc = 0
+        lift_prev = -1.0
         for _ in range(n_steps):
             if done == 0 and steps < n_total:
                 v_old = v
@@ -147,9 +148,27 @@ def kernel_simulate(geo: f64_3d, sc: f64_3d, samp_seg: i32_2d, back: f64_3d, tk:
                     s = s1
                     v = v1
                     phase_eval = phase
-                    ev1 = func_eval(s, v, phase, (v - v_old) / dt, i_v, k, sc, samp_seg, back,
+                    # Predict the speed constraints of this step (a lift's speed from the last
+                    # evaluation, the station carry) so that one pass at the predicted final
+                    # speed usually serves as the step's g-forces and the next step's forces;
+                    # the prediction is checked below and only saves work, never changes bits.
+                    v_p = v
+                    pc = 0
+                    if lift_prev >= 0.0 and v_p < lift_prev:
+                        v_p = lift_prev
+                        pc = 1
+                    if phase == PH_ARRIVING:
+                        vmin_p = seg_par[k, stseg, 2] * vpar[i_v, VP_LIFT]
+                        if v_p < vmin_p:
+                            v_p = vmin_p
+                            pc = 1
+                    a_p = 0.0
+                    if pc == 0:
+                        a_p = (v - v_old) / dt
+                    ev1 = func_eval(s, v_p, phase, a_p, i_v, k, sc, samp_seg, back,
                                     tk, seg_start, seg_beh, seg_par, n_seg, car, vncar, vpar,
                                     vmass, cfg, True)
+                    lift_prev = ev1[3]
                     if closed < 0.5 and (s > length or ev1[5] < 0.0):
                         event = END_RAN_OFF
                         need_g = 0
@@ -188,7 +207,7 @@ def kernel_simulate(geo: f64_3d, sc: f64_3d, samp_seg: i32_2d, back: f64_3d, tk:
                         if (phase == PH_RUNNING or phase == PH_DEPARTING) and v == 0.0 \
                                 and v_old == 0.0 and s == s_old:
                             event = END_STALLED
-                        if constrained == 0 and phase == phase_eval and s == s1:
+                        if constrained == pc and v == v_p and phase == phase_eval and s == s1:
                             gf = ev1
                             need_g = 0
                             evc = ev1

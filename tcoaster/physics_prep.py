@@ -14,7 +14,7 @@ from .geometry import TrackTable
 STATION_IDS = (4, 5)
 #: Bisection steps of the chord solve (the bracket shrinks by 2^-40 of a car length).
 CHORD_BISECTIONS = 40
-#: Box-filter width (m) of the frame derivatives used for heartline g-forces.
+#: Box-filter width (m) of the roll rate and its derivative in the heartline g-forces.
 FRAME_SMOOTHING_M = 1.0
 
 
@@ -138,12 +138,38 @@ def _smooth(a: np.ndarray, ds: float, closed: bool, width: float) -> np.ndarray:
     return a[idx].mean(axis=1)
 
 
+def heartline_terms(ku: np.ndarray, kb: np.ndarray, tau: np.ndarray, ds: float, closed: bool,
+                    width: float = FRAME_SMOOTHING_M) -> list[np.ndarray]:
+    """Frame projections of ``u' = du/ds`` and ``u'' = d2u/ds2`` for the heartline, ``[5][S]``.
+
+    With the frame equations ``t' = ku u + kb b``, ``u' = -ku t + tau b``,
+    ``b' = -kb t - tau u`` (``tau = u'.b``, the frame's rate of roll about ``t``)::
+
+        u'.t = -ku,   u'.b = tau,
+        u''.t = -ku' - tau kb,   u''.u = -(ku^2 + tau^2),   u''.b = tau' - ku kb.
+
+    Returns ``[u'.t, u'.b, u''.t, u''.u, u''.b]`` (columns ``SC_DUT .. SC_DDUB``). Only the
+    roll rate is smoothed: ``tau`` is box-averaged over ``width`` m, and the rates of change
+    ``tau'``, ``ku'`` are central differences of the averaged ``tau``, ``ku``, averaged again
+    (a roll-rate jump ``d tau`` at a key point -- the true lateral impulse ``h v d tau`` at the
+    heartline -- becomes a lateral acceleration ``~h v^2 d tau / width`` spread over ~2 width).
+    Working with frame scalars, not with world-space vectors, matters: averaging the vector
+    ``u''`` over a window in which ``u`` turns by ``tau width`` rad shrinks its ``-tau^2 u``
+    part, which on a roll about the heartline must cancel the centreline's curvature.
+    """
+    tau_s = _smooth(tau, ds, closed, width)
+    ku_s = _smooth(ku, ds, closed, width)
+    dtau = _smooth(_periodic_gradient(tau_s, ds, closed), ds, closed, width)
+    dku = _smooth(_periodic_gradient(ku_s, ds, closed), ds, closed, width)
+    return [-ku, tau_s, -dku - tau_s * kb, -(ku * ku + tau_s * tau_s), dtau - ku * kb]
+
+
 def prepare(table: TrackTable, car_lengths: np.ndarray,
             smoothing: float = FRAME_SMOOTHING_M) -> dict[str, np.ndarray]:
     """Kernel-ready geometry of every track of ``table`` for the given distinct car lengths.
 
-    ``smoothing`` (m) is the box-filter width applied to ``du/ds`` and ``d2u/ds2`` (the
-    heartline terms); 0 turns it off.
+    ``smoothing`` (m) is the averaging window of the roll rate in the heartline terms
+    (:func:`heartline_terms`); 0 turns it off.
 
     Returns a dict with ``geo[K,S,12]``, ``sc[K,S,11]``, ``samp_seg[K,S]`` (int32),
     ``back[K,n_lengths,S]``, ``tk[K,6]``, ``seg_start[K,G+1]``, ``seg_beh[K,G]`` (int32),
@@ -163,16 +189,15 @@ def prepare(table: TrackTable, car_lengths: np.ndarray,
         u = table.up[k, :n]
         b = table.binormal[k, :n]
         du_raw = _periodic_gradient(u, ds, closed)
-        du = _smooth(du_raw, ds, closed, smoothing)
-        ddu = _smooth(_periodic_gradient(du, ds, closed), ds, closed, smoothing)
         geo[k, :n, 0:3] = table.position[k, :n]
         geo[k, :n, 3:6] = t
         geo[k, :n, 6:9] = u
         geo[k, :n, 9:12] = du_raw
         kap = table.curvature[k, :n]
-        cols = [table.position[k, :n, 1], t[:, 1], (kap * u).sum(-1), (kap * b).sum(-1),
-                u[:, 1], b[:, 1], (du * t).sum(-1), (du * b).sum(-1), (ddu * t).sum(-1),
-                (ddu * u).sum(-1), (ddu * b).sum(-1)]
+        ku = (kap * u).sum(-1)
+        kb = (kap * b).sum(-1)
+        cols = [table.position[k, :n, 1], t[:, 1], ku, kb, u[:, 1], b[:, 1],
+                *heartline_terms(ku, kb, (du_raw * b).sum(-1), ds, closed, smoothing)]
         sc[k, :n] = np.stack(cols, axis=-1)
         for j, cl in enumerate(car_lengths):
             back[k, j, :n] = chord_back_offsets(geo[k, :n], ds, float(table.length[k]), closed,

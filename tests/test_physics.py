@@ -1,6 +1,7 @@
 """Train physics against closed forms, the NumPy oracle, and itself (batch vs single)."""
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -100,6 +101,89 @@ def test_loop_g_at_the_heartline():
     v_top2 = v0 ** 2 - 4 * G * radius
     assert res.max_g_vert[0] == pytest.approx(1 + v0 ** 2 * scale, rel=5e-3)
     assert res.min_g_vert[0] == pytest.approx(v_top2 * scale - 1, rel=5e-3)
+
+
+def heartline_roll_closed_form(length: float, h: float, v0: float) -> dict:
+    """A frictionless rider on :func:`tcoaster.elements.heartline_roll`'s design curve.
+
+    The heart moves on the straight level heartline, so its specific force is
+    ``(a_x, g, 0)`` with ``a_x`` from the track speed ``v^2 = v0^2 - 2 g y_track`` and the
+    heart's speed ``v dx/ds``; projected on the design frame. Returns the summary extrema.
+    """
+    from tcoaster.elements_fit import ease
+
+    x = np.linspace(0.0, length, 20001)
+    phi = 2 * math.pi * ease(x / length)
+    dphi = 2 * math.pi / length * (1 - np.cos(2 * math.pi * x / length))
+    v2 = v0 ** 2 - 2 * G * h * (1 - np.cos(phi))
+    q = np.sqrt(1 + (h * dphi) ** 2)  # ds/dx
+    v_heart = np.sqrt(v2) / q
+    a_x = v_heart * np.gradient(v_heart, x)
+    t = np.stack([np.ones_like(x), h * np.sin(phi) * dphi, -h * np.cos(phi) * dphi], 1) / q[:, None]
+    u = np.stack([0 * x, np.cos(phi), np.sin(phi)], 1)
+    b = np.cross(u, t)
+    f = np.stack([a_x, np.full_like(x, G), 0 * x], 1)
+    vert, lat, lon = ((f * e).sum(1) / G for e in (u, b, t))
+    dtime = q / np.sqrt(v2) * np.gradient(x)
+    return {"min_g_vert": vert.min(), "max_g_vert": vert.max(),
+            "max_abs_g_lat": np.abs(lat).max(), "max_abs_g_long": np.abs(lon).max(),
+            "airtime_s": dtime[vert < 0].sum()}
+
+
+@pytest.mark.parametrize("length,v0", [(30.0, 20.0), (15.0, 25.0)])
+def test_heartline_roll_g_at_the_heartline(length, v0):
+    """A roll about the heartline: the heart moves straight, so its vertical g is gravity's
+    component only (cos of the roll: -1 inverted) although the track centre pulls 5-24 g.
+
+    Tolerances: the fitted track rolls linearly per segment, and each roll-rate jump is a true
+    lateral impulse at the heartline that the tables spread over FRAME_SMOOTHING_M (1 m);
+    that and the fit's fine-scale roll error cost up to ~0.15 g on the 15 m roll at 25 m/s.
+    """
+    from tcoaster import elements
+
+    h = 1.1
+    table = build_table(elements.heartline_roll(length=length, height=h), ds=0.05)
+    params = SimParams(**FRICTIONLESS, initial_speed=v0, initial_position=0.1, heartline=h)
+    res = simulate(table, one_car(0.1), params, duration=1.3 * length / v0)
+    assert res.end_state_names() == ["ran_off_end"]
+    cf = heartline_roll_closed_form(length, h, v0)
+    centre = simulate(table, one_car(0.1), dataclasses.replace(params, heartline=0.0),
+                      duration=1.3 * length / v0)
+    assert centre.max_g_vert[0] > 4.0  # the track centre circles the heartline
+    assert res.min_g_vert[0] == pytest.approx(-1.0, abs=0.03)
+    assert 0.99 < res.max_g_vert[0] < 1.15
+    assert res.airtime_s[0] == pytest.approx(cf["airtime_s"], rel=0.05)
+    assert res.max_abs_g_lat[0] == pytest.approx(cf["max_abs_g_lat"], rel=0.05)
+    assert res.max_abs_g_long[0] == pytest.approx(cf["max_abs_g_long"], rel=0.05)
+
+
+def test_heartline_terms_match_a_finite_difference_of_the_heartline():
+    """Per sample, ``v^2 (kappa + h u'')`` from the prepared tables equals the second
+    difference (over +-1 m, the smoothing scale) of the heartline point ``p + h u`` of the
+    sampled table, projected on the frame, at constant speed (no kernel involved)."""
+    from tcoaster import elements
+    from tcoaster.physics_prep import prepare
+
+    h, v, ds = 1.1, 20.0, 0.05
+    table = build_table(elements.heartline_roll(length=20.0, height=h), ds=ds)
+    n = int(table.n_samples[0])
+    sc = prepare(table, np.array([1.0]))["sc"][0, :n]
+    heart = table.position[0, :n] + h * table.up[0, :n]
+    m = int(round(1.0 / ds))
+    acc = (heart[2 * m:] - 2 * heart[m:-m] + heart[:-2 * m]) / (m * ds) ** 2 * v * v / G
+    inner = slice(m, n - m)
+    frame = {"u": table.up[0, inner], "b": table.binormal[0, inner],
+             "t": table.tangent[0, inner]}
+    ours = {"u": sc[inner, kp.SC_KU] + h * sc[inner, kp.SC_DDUU],
+            "b": sc[inner, kp.SC_KB] + h * sc[inner, kp.SC_DDUB],
+            "t": h * sc[inner, kp.SC_DDUT]}
+    centre = np.abs(sc[inner, kp.SC_KU]).max() * v * v / G
+    assert centre > 9.0  # the centre's own vertical g, which the heartline terms cancel
+    for axis in "ubt":
+        fd = (acc * frame[axis]).sum(1)
+        diff = ours[axis] * v * v / G - fd
+        assert np.sqrt(np.mean(diff ** 2)) < 0.05, axis
+        assert np.abs(diff).max() < 0.25, axis
 
 
 def test_banked_turn_has_no_lateral_g():
