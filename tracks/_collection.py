@@ -1,0 +1,375 @@
+"""Generator of the bundled coaster collection: ``python -m tcoaster.tracks._collection [OUTDIR]``.
+
+Builds ``shuttle.coaster``, ``classic.coaster``, ``bluefire.coaster`` and ``nemesis.coaster``
+from the element library (:mod:`tcoaster.elements`, joined with :func:`tcoaster.editor.attach`,
+circuits finished with :func:`tcoaster.editor.close`), writes them into OUTDIR (default: this
+folder), then validates and simulates each one with the default train and prints its stats
+(the table of ``COLLECTION.md``).
+
+Layout of the circuits: the station runs along +x at height ``base``; the *out leg* (lift or
+launch and the big elements) keeps heading +x, a banked 180-degree left turn of radius ``r1``
+brings the train back along -x (the *return leg*), and a second banked left turn closes the oval
+heading +x again. Its radius and the return leg's last straight are computed from where the
+train actually is, so the final straight (brakes and approach) lies on the station's line and
+:func:`tcoaster.editor.close` only has to insert a straight closing segment.
+
+Pieces that are not in the element library are fitted from design curves with
+:mod:`tcoaster.elements_fit`, exactly like the library's own elements: the straight ``drop``
+(crest arc, line, pull-out arc), the shuttle's ``spike`` and ``rear_spike`` (a straight incline
+that ends in the air) and ``eased_turn``, a 180-degree turn whose curvature and bank ease in
+and out together (``elements.turn`` starts with the full curvature, which gave 2.2 g lateral
+at 23 m/s). ``heartline_roll`` is the library's with its 2-8 cm end segments merged
+(``validate`` flags segments under 0.1 m).
+"""
+from __future__ import annotations
+
+import math
+import pathlib
+import sys
+
+import numpy as np
+
+from tcoaster import editor, elements
+from tcoaster.elements_fit import Profile, fit, plan_curve, vertical_curve, with_roll
+from tcoaster.track import Track
+
+# Entry speeds of the speed-dependent elements (camelback, loop, zero-G roll) are the speeds
+# the default train has there in `tcoaster simulate` (read off a trace), as docs/elements.md
+# asks: the library does not propagate them.
+
+HERE = pathlib.Path(__file__).resolve().parent
+
+
+# -- helpers ----------------------------------------------------------------------------------
+def transform(track: Track, rot: np.ndarray, shift) -> Track:
+    """``track`` moved rigidly: every point ``p -> rot p + shift``, the up vector turned."""
+    shift = np.asarray(shift, dtype=np.float64)
+    segs = []
+    for seg in track.segments:
+        p = seg.points() @ rot.T + shift
+        segs.append(seg.replace(start=tuple(p[0]), aux_start=tuple(p[1]), aux_end=tuple(p[2]),
+                                end=tuple(p[3])))
+    up = rot @ np.asarray(track.up_vector, dtype=np.float64)
+    return track.replace(segments=tuple(segs), up_vector=tuple(float(c) for c in up))
+
+
+def rot_z(angle: float) -> np.ndarray:
+    """Rotation by ``angle`` rad about +z (positive pitches +x up)."""
+    c, s = math.cos(angle), math.sin(angle)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def _vertical(prof: Profile, name: str) -> Track:
+    _, a, b, th, _ = prof.arrays()
+    return fit(vertical_curve(a, b, th, breaks=prof.breaks()), name)
+
+
+def drop(height: float, angle_deg: float, r_top: float, r_bottom: float) -> Track:
+    """A straight drop of ``height`` m: crest arc ``r_top``, line at ``angle_deg``, pull-out
+    arc ``r_bottom``; starts and ends level."""
+    a = math.radians(angle_deg)
+    line = (height - (r_top + r_bottom) * (1.0 - math.cos(a))) / math.sin(a)
+    assert line > 0, "drop: arcs too large for the height"
+    return _vertical(Profile().arc(r_top, -a).line(line).arc(r_bottom, a), "drop")
+
+
+def spike(line: float, angle_deg: float, radius: float) -> Track:
+    """A pull-up arc of ``radius`` m into a straight incline of ``line`` m at ``angle_deg``
+    (ends in the air: the end of an open shuttle track)."""
+    return _vertical(Profile().arc(radius, math.radians(angle_deg)).line(line), "spike")
+
+
+def rear_spike(line: float, angle_deg: float, radius: float, base: float) -> Track:
+    """The mirror image of :func:`spike` run forward: starts high heading down at
+    ``angle_deg``, ends level at ``(0, base, 0)`` heading +x (the start of a shuttle track)."""
+    a = math.radians(angle_deg)
+    piece = transform(_vertical(Profile().line(line).arc(radius, a), "rear_spike"),
+                      rot_z(-a), (0.0, 0.0, 0.0))
+    return transform(piece, np.eye(3), np.array([0.0, base, 0.0]) - piece.segments[-1].end)
+
+
+def eased_turn(radius: float, angle_deg: float, bank_deg: float, ease: float = 0.6) -> Track:
+    """A level left turn whose curvature eases in and out: ``kappa = (1 - cos(pi u)) / (2R)``
+    over the first and last ``ease / 2`` of its turning (``u`` the fraction of that run), the
+    constant ``1 / R`` between; the bank follows the curvature (``bank_deg * kappa R``, rolled
+    to the left). No curvature jump and no roll-rate jump anywhere, so the lateral g at the
+    heartline stays small (``elements.turn`` eases only the bank and starts with the full
+    curvature)."""
+    total = math.radians(angle_deg)
+    # with easing runs of length le each turning le / (2R): le / R = ease * total
+    le = ease * total * radius
+    arc = (1.0 - ease) * total * radius
+    ne, na = max(2, int(math.ceil(le / 0.02)) + 1), max(2, int(math.ceil(arc / 0.02)) + 1)
+    u = np.linspace(0.0, 1.0, ne)
+    s = np.concatenate([u * le, le + np.linspace(0.0, arc, na)[1:], le + arc + u[1:] * le])
+    k = np.concatenate([(1.0 - np.cos(np.pi * u)) / 2.0, np.ones(na - 1),
+                        (1.0 + np.cos(np.pi * u[1:])) / 2.0]) / radius
+    th = np.concatenate([[0.0], np.cumsum(0.5 * (k[1:] + k[:-1]) * np.diff(s))])
+    c, sn = np.cos(th), np.sin(th)
+    a = np.concatenate([[0.0], np.cumsum(0.5 * (c[1:] + c[:-1]) * np.diff(s))])
+    b = np.concatenate([[0.0], np.cumsum(0.5 * (sn[1:] + sn[:-1]) * np.diff(s))])
+    breaks = (ne - 1, ne + na - 2)
+    curve = with_roll(plan_curve(a, b, th, breaks=breaks), -math.radians(bank_deg) * k * radius)
+    return fit(curve, "eased_turn")
+
+
+def merge_short(track: Track, min_length: float = 0.3) -> Track:
+    """Merge runs of consecutive segments shorter than ``min_length`` m into one cubic with the
+    run's end tangents (G1 kept) and the sum of their rolls. The fit of
+    ``elements.heartline_roll`` leaves 2-8 cm segments at both ends, which ``validate`` reports
+    as very short segments; the merged piece is a few decimetres of near-straight track."""
+    segs = list(track.segments)
+    lengths = [float(np.linalg.norm(np.diff(s.points(), axis=0), axis=1).sum()) for s in segs]
+    out, i = [], 0
+    while i < len(segs):
+        j = i
+        while j < len(segs) and lengths[j] < min_length:
+            j += 1
+        if j - i >= 2:
+            first, last = segs[i], segs[j - 1]
+            a, b = first.points()[0], last.points()[3]
+            d0 = first.points()[1] - a
+            d1 = b - last.points()[2]
+            chord = float(np.linalg.norm(b - a))
+            h0 = a + d0 / np.linalg.norm(d0) * chord / 3.0
+            h1 = b - d1 / np.linalg.norm(d1) * chord / 3.0
+            out.append(first.replace(aux_start=tuple(h0), aux_end=tuple(h1), end=last.end,
+                                     roll_deg=sum(s.roll_deg for s in segs[i:j])))
+            i = j
+        else:
+            out.append(segs[i])
+            i += 1
+    return track.replace(segments=tuple(out))
+
+
+def heartline_roll(length: float) -> Track:
+    """``elements.heartline_roll`` with its tiny end segments merged (:func:`merge_short`)."""
+    return merge_short(elements.heartline_roll(length))
+
+
+def chain(track: Track, parts) -> Track:
+    for part in parts:
+        track = editor.attach(track, part)
+    return track
+
+
+def end_point(track: Track) -> tuple[np.ndarray, np.ndarray]:
+    """Position and tangent at the end of ``track``."""
+    frame = editor.end_frame(track)
+    return np.asarray(track.segments[-1].end, dtype=np.float64), frame["tangent"]
+
+
+def circuit(name: str, style: str, base: float, out_leg, r1: float, bank1: float, back_leg,
+            bank2: float, tail_x: float, tail, station_length: float = 30.0) -> Track:
+    """Station at ``(0, base, 0)`` heading +x, ``out_leg`` elements, a left 180-degree turn of
+    radius ``r1``, ``back_leg`` elements, a computed straight and a left 180-degree turn that
+    puts the train on the station line at ``x = tail_x`` heading +x, the ``tail`` elements
+    (brakes, ...), and the closing straight into the station."""
+    track = elements.station(station_length)
+    track = transform(track, np.eye(3), (0.0, base, 0.0))
+    track = chain(track, out_leg)
+    track = editor.attach(track, eased_turn(r1, 180.0, bank1))
+    track = chain(track, back_leg)
+    p, t = end_point(track)
+    assert t[0] < -0.999999, f"{name}: the return leg does not head -x ({t})"
+    width = float(eased_turn(20.0, 180.0, 0.0).segments[-1].end[2])  # the turn's plan offset
+    r2 = 20.0 * p[2] / width
+    assert r2 > 8.0, f"{name}: second turn radius {r2:.2f} m too small"
+    run = p[0] - tail_x
+    assert run > 0.5, f"{name}: the return leg overshoots x = {tail_x} by {-run:.1f} m"
+    track = editor.attach(track, elements.straight(run))
+    track = editor.attach(track, eased_turn(r2, 180.0, bank2))
+    track = chain(track, tail)
+    p, t = end_point(track)
+    assert p[0] < -1.0 and abs(p[2]) < 1e-3 and t[0] > 0.999999, \
+        f"{name}: the tail does not end on the station line before it ({p}, {t})"
+    track = editor.close(track)
+    return track.replace(name=name, style=style, initial_train_position=station_length - 1.0)
+
+
+# -- the four tracks --------------------------------------------------------------------------
+def shuttle() -> Track:
+    """Open LSM-style shuttle: a rear spike, the shuttle station (it launches the train), an
+    airtime hill and a front spike; the train runs up the front spike, back through the
+    station (backwards it is plain track), up the rear spike, and forward into the station,
+    which brakes and stops it."""
+    base = 1.0
+    track = rear_spike(15.0, 60.0, 15.0, base)
+    rear = editor.track_length(track)
+    track = chain(track, [elements.station(30.0, force=10000.0),  # ~1.7 g, out at 13.5 m/s
+                          elements.straight(10.0),
+                          elements.camelback(14.0, 4.0),
+                          elements.straight(10.0),
+                          spike(18.0, 70.0, 15.0)])
+    return track.replace(name="Shuttle", style="default", initial_train_position=rear + 29.0)
+
+
+
+def classic() -> Track:
+    """Revolution-like: chain lift to 34 m, straight drop, clothoid loop, an airtime hill on
+    the return leg, banked turns, brakes."""
+    base = 1.0
+    out = [elements.straight(5.0),
+           elements.lift_hill(33.0, 45.0, 3.0, 15.0),
+           elements.straight(3.0),
+           drop(33.0, 55.0, 12.0, 30.0),
+           elements.straight(8.0),
+           elements.vertical_loop(24.5, kind="clothoid", peak_g=4.0, heartline=1.1),
+           elements.straight(10.0)]
+    back = [elements.straight(10.0),
+            elements.camelback(21.0, 8.0, angle_deg=25.0, valley_g=2.5),
+            elements.straight(10.0)]
+    tail = [elements.brake_run(25.0, 3.0), elements.straight(5.0)]
+    return circuit("Classic", "default", base, out, 25.0, 55.0, back, 45.0, -40.0, tail)
+
+
+def bluefire() -> Track:
+    """Blue Fire-like: LSM launch 0 -> 100 km/h right after the station, a 38 m top hat
+    (zero-g crest), a ~30 m clothoid loop, a zero-G roll, a banked turn, a heartline roll (the
+    twist), a second banked turn, brakes."""
+    base = 1.0
+    out = [elements.straight(3.0),
+           elements.launch(27.8, 21.0, entry_speed=1.5),
+           elements.straight(5.0),
+           elements.camelback(27.5, 36.5, angle_deg=50.0, valley_g=3.5),
+           elements.straight(8.0),
+           elements.vertical_loop(26.3, kind="clothoid", peak_g=3.4, heartline=1.1),  # 31 m
+           elements.straight(10.0),
+           elements.zero_g_roll(24.5, 16.0, length=36.0, angle_deg=30.0, valley_g=3.0),
+           elements.straight(10.0)]
+    back = [elements.straight(10.0),
+            heartline_roll(40.0),
+            elements.straight(10.0)]
+    tail = [elements.brake_run(25.0, 3.0), elements.straight(5.0)]
+    return circuit("Blue Fire", "bluefire", base, out, 25.0, 55.0, back, 45.0, -45.0, tail)
+
+
+
+def nemesis() -> Track:
+    """Nemesis-like inverted coaster (the train hangs below the track, so the station and the
+    valleys sit 4 m up): chain lift, drop, clothoid loop, zero-G roll, banked turn, two
+    heartline rolls, banked turn, brakes -- 4 inversions."""
+    base = 4.0
+    out = [elements.straight(5.0),
+           elements.lift_hill(26.0, 40.0, 3.0, 15.0),
+           elements.straight(3.0),
+           drop(26.0, 55.0, 12.0, 28.0),
+           elements.straight(8.0),
+           elements.vertical_loop(21.5, kind="clothoid", peak_g=3.8, heartline=1.1),
+           elements.straight(10.0),
+           elements.zero_g_roll(20.5, 12.0, length=30.0, angle_deg=30.0, valley_g=3.0),
+           elements.straight(10.0)]
+    back = [elements.straight(10.0),
+            heartline_roll(36.0),
+            elements.straight(15.0),
+            heartline_roll(36.0),
+            elements.straight(10.0)]
+    tail = [elements.brake_run(25.0, 3.0), elements.straight(5.0)]
+    return circuit("Nemesis", "inverted", base, out, 22.0, 55.0, back, 45.0, -40.0, tail)
+
+
+
+def build_all() -> dict[str, Track]:
+    return {"shuttle": shuttle(), "classic": classic(), "bluefire": bluefire(),
+            "nemesis": nemesis()}
+
+
+# -- checks and the stats table ---------------------------------------------------------------
+REAL_RIDES = {
+    "shuttle": "an LSM shuttle in the manner of Vekoma/Intamin launched shuttles: the station "
+               "itself launches the train over an airtime hill up the front spike; it runs "
+               "back through the station up the rear spike and is caught by the station "
+               "brakes on its second forward pass",
+    "classic": "Revolution (Six Flags Magic Mountain, Schwarzkopf 1976): chain lift to about "
+               "34 m, 89 km/h, the first modern clothoid vertical loop",
+    "bluefire": "Blue Fire Megacoaster (Europa-Park, Mack Rides 2009): LSM launch 0 to "
+                "100 km/h in about 2.5 s out of the station building, 38 m top hat, 31 m "
+                "loop, zero-G roll, heartline twist, brakes",
+    "nemesis": "Nemesis (Alton Towers, B&M 1994), inverted coaster with 4 inversions: "
+               "vertical loop, zero-G roll and two heartline rolls (for its corkscrews)",
+}
+
+
+def inversions(up_y: np.ndarray) -> int:
+    """Contiguous stretches where the up vector points below the horizon (``up_y < 0``)."""
+    neg = np.asarray(up_y) < 0.0
+    return int(np.count_nonzero(neg[1:] & ~neg[:-1]) + (1 if neg[0] else 0))
+
+
+def stats(track: Track, ds: float = 0.05) -> dict:
+    """Validation findings, geometry and the default train's ride summary of ``track``."""
+    from tcoaster.geometry import build_table
+    from tcoaster.physics import SimParams, Train, simulate
+    from tcoaster.validate import validate
+
+    table = build_table(track, ds=ds)
+    n = int(table.n_samples[0])
+    y = table.position[0, :n, 1]
+    ride = simulate(table, Train(), SimParams()).summary(0)
+    at_track = simulate(table, Train(), SimParams(heartline=0.0)).summary(0)
+    return {"findings": validate(track, table=table), "segments": track.n_segments,
+            "at_track": at_track,
+            "length_m": float(table.length[0]), "min_height_m": float(y.min()),
+            "max_height_m": float(y.max()), "inversions": inversions(table.up[0, :n, 1]),
+            "ride": ride}
+
+
+def table_md(key: str, track: Track, st: dict) -> str:
+    r, t = st["ride"], st["at_track"]
+    rows = [("name", track.name), ("style", track.style),
+            ("closed/open", "closed" if track.closed else "open"),
+            ("behaviours", ", ".join(track.behaviors_used())),
+            ("segments", str(st["segments"])), ("length", f"{st['length_m']:.1f} m"),
+            ("min/max height", f"{st['min_height_m']:.1f} / {st['max_height_m']:.1f} m"),
+            ("inversions", str(st["inversions"])),
+            ("max speed", f"{r['max_speed_mps'] * 3.6:.1f} km/h"),
+            ("max/min vertical g", f"{r['max_g_vert']:.2f} / {r['min_g_vert']:.2f}"),
+            ("max lateral g", f"{r['max_abs_g_lat']:.2f}"),
+            ("at the track: max/min vertical g, max lateral g",
+             f"{t['max_g_vert']:.2f} / {t['min_g_vert']:.2f}, {t['max_abs_g_lat']:.2f}"),
+            ("airtime", f"{r['airtime_s']:.1f} s"),
+            ("ride time", f"{r['ride_time_s']:.1f} s"), ("end state", r["end_state"])]
+    lines = [f"## `{key}.coaster`", "", "| stat | value |", "|---|---|"]
+    lines += [f"| {a} | {b} |" for a, b in rows]
+    lines += ["", f"Imitates {REAL_RIDES[key]}.", ""]
+    return "\n".join(lines)
+
+
+HEADER = """# Bundled coaster collection
+
+Generated by `python -m tcoaster.tracks._collection [OUTDIR]` (`tracks/_collection.py`: edit
+the generator, not the files) from the element library. Heights are the sampled centreline
+(ground at y = 0, sample spacing 0.05 m). Ride numbers are `tcoaster simulate` with the default
+train (5 cars x 600 kg x 2 m, 0.3 m gaps, rolling 0.015, CdA 0.5 m^2); the g-forces are the
+summary's, at the heartline (1.1 m above the track) over all cars; the same run with
+`--heartline 0` gives the numbers at the track. Every track passes
+`tcoaster validate` and completes its ride.
+"""
+
+
+def main(argv: list[str]) -> int:
+    from tcoaster.io import write_track
+
+    out = pathlib.Path(argv[0]) if argv else HERE
+    out.mkdir(parents=True, exist_ok=True)
+    parts, ok = [HEADER], True
+    for key, track in build_all().items():
+        write_track(track, out / f"{key}.coaster")
+        st = stats(track)
+        r = st["ride"]
+        good = not st["findings"] and r["end_state"] == "completed"
+        ok &= good
+        print(f"{key:9s} {'ok ' if good else 'BAD'} {st['segments']:4d} segs "
+              f"{st['length_m']:7.1f} m  y {st['min_height_m']:5.1f}..{st['max_height_m']:5.1f} m"
+              f"  {r['max_speed_mps'] * 3.6:6.1f} km/h  g {r['max_g_vert']:5.2f}/"
+              f"{r['min_g_vert']:5.2f}  lat {r['max_abs_g_lat']:4.2f}  inv {st['inversions']}"
+              f"  {r['ride_time_s']:6.1f} s  {r['end_state']}")
+        for f in st["findings"]:
+            print("    ", f.message)
+        parts.append(table_md(key, track, st))
+    (out / "COLLECTION.md").write_text("\n".join(parts))
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
