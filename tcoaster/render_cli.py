@@ -10,6 +10,8 @@ from __future__ import annotations
 import argparse
 from typing import Callable
 
+from .errors import OptionError
+
 EXIT_OK = 0
 
 
@@ -20,6 +22,10 @@ def cmd_render(args) -> int:
 
     size = parse_size(args.size)
     runtime.init(getattr(args, "arch", "cpu") or "cpu")
+    if args.schematic:
+        return _schematic(args, size)
+    if args.select is not None:
+        raise OptionError("--select: only with --schematic")
     info = render_ride(
         args.track, args.output, camera=args.camera, eye=args.eye, yaw=args.yaw,
         pitch=args.pitch, zoom=args.zoom, camera_path=args.camera_path, size=size, fps=args.fps,
@@ -33,6 +39,23 @@ def cmd_render(args) -> int:
               f"at {info['fps']:g} fps ({info['encoder']}; camera {info['camera']}, style "
               f"{info['style']}, LOD {info['lod']}, median {info['triangles']} triangles) in "
               f"{info['seconds']:.1f} s = {info['render_fps']:.1f} frames/s")
+    return EXIT_OK
+
+
+def _schematic(args, size) -> int:
+    from .io import read_track
+    from .render.schematic import render_schematic
+    from .resources import resolve_track
+
+    track = read_track(resolve_track(args.track))
+    camera = "top" if args.camera == "onride" else args.camera
+    info = render_schematic(track, args.output, camera=camera, size=size, select=args.select,
+                            zoom=args.zoom)
+    if not args.quiet:
+        print(f"wrote {info['output']}: schematic {info['camera']} view "
+              f"{info['width']}x{info['height']}"
+              + (f", segment {info['selected']} selected" if info["selected"] is not None
+                 else ""))
     return EXIT_OK
 
 
@@ -78,6 +101,12 @@ def register(sub, add_arch: Callable[[argparse.ArgumentParser], None]) -> None:
     p.add_argument("--rolling", type=float, default=None, help="rolling coefficient")
     p.add_argument("--drag", type=float, default=None, help="drag area CdA (m^2)")
     p.add_argument("--initial-speed", type=float, default=None, help="m/s")
+    p.add_argument("--schematic", action="store_true",
+                   help="the editor's schematic view (thesis Fig 5.30) as a .png: spline lines, "
+                        "key/aux point cubes, up vectors; --camera top (default), front, side "
+                        "or free")
+    p.add_argument("--select", type=int, default=None, metavar="N",
+                   help="with --schematic: highlight segment N (negative from the end)")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar or summary")
     add_arch(p)
     p.set_defaults(func=cmd_render)
