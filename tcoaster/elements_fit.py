@@ -353,6 +353,11 @@ def shape_error(curve: Curve, ctrl: np.ndarray, i: int, j: int,
     return float(np.linalg.norm(d, axis=1).max()), float(err[m]), float(kd[k][m])
 
 
+#: Pieces are never split below this length (m): ``tcoaster validate`` reports segments under
+#: 0.1 m, and a cubic this short follows any design curve to well under the shape tolerance.
+MIN_PIECE_M = 0.25
+
+
 def _piece_ok(curve: Curve, phi: np.ndarray, i: int, j: int, tol: float,
               roll_tol: float, roll_ref: float) -> bool:
     dist, dk, kappa = shape_error(curve, _piece(curve, i, j), i, j)
@@ -393,7 +398,9 @@ def fit(curve: Curve, name: str, behavior: Behavior | None = None, *,
     stack = [(a, b) for a, b in zip(cuts[:-1], cuts[1:])][::-1]
     while stack:
         i, j = stack.pop()
-        if j - i > 1 and not _piece_ok(curve, phi, i, j, tol, roll_tol, roll_ref):
+        long_enough = curve.s[j] - curve.s[i] >= 2.0 * MIN_PIECE_M
+        if j - i > 1 and long_enough and not _piece_ok(curve, phi, i, j, tol, roll_tol,
+                                                       roll_ref):
             mid_s = 0.5 * (curve.s[i] + curve.s[j])
             m = int(np.clip(np.searchsorted(curve.s, mid_s), i + 1, j - 1))
             stack.append((m, j))
