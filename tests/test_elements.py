@@ -532,3 +532,6 @@ def test_bundled_prefabs_match_the_generator():
         assert bundled.n_segments == fresh.n_segments
         assert np.abs(bundled.control_points - fresh.control_points).max() < 1e-6
         assert np.abs(bundled.roll_deg - fresh.roll_deg).max() < 1e-6
+        from tcoaster.validate import validate
+
+        assert validate(bundled) == [], stem  # prefabs are attachable as they are
