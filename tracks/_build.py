@@ -417,7 +417,14 @@ def readme(rows: list[tuple[str, Track, dict]]) -> str:
               "`elements/*.coaster` are open pieces from the element library "
               "(`tcoaster.elements.write_prefabs`, see `docs/elements.md`), each starting at the "
               "origin heading +x with up +y, ready for `tcoaster edit TRACK attach FILE`: "
-              "`camelback`, `circular_loop`, `clothoid_loop`, `heartline_roll`, `zero_g_roll`."]
+              "`camelback`, `circular_loop`, `clothoid_loop`, `heartline_roll`, `zero_g_roll`.",
+              "", "## The collection", "",
+              "`bluefire.coaster` (Blue Fire-like launched coaster, style `bluefire`), "
+              "`classic.coaster` (chain lift and clothoid loop), `nemesis.coaster` (inverted, "
+              "4 inversions, style `inverted`) and `shuttle.coaster` (open, shuttle station) "
+              "come from `tracks/_collection.py`; each track's full stats (length, heights, "
+              "max speed, g-forces, inversions, ride time, end state) are in "
+              "[COLLECTION.md](COLLECTION.md)."]
     return "\n".join(lines) + "\n"
 
 
