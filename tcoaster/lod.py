@@ -24,7 +24,7 @@ class LodSelection:
     ``rail_seglines[l]``: indices (int64) of the level-``l`` seglines drawn;
     ``rail_ranges[l]``, ``sleeper_ranges[l]``, ``support_ranges[l]``: ``[R, 2]`` int64 rows
     ``(first_triangle, n_triangles)`` into that level's part mesh, merged where contiguous;
-    ``triangles``: drawn triangles per part and ``total``.
+    ``triangles``: drawn triangles per part and ``total_triangles``.
     """
 
     camera: np.ndarray

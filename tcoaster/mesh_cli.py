@@ -45,14 +45,46 @@ def _style_for(args, track):
         return resolve_style("default")
 
 
-def _build(args):
+def _build(args, with_table: bool = False):
     from .geometry import build_table
     from .mesh import build_track_mesh
 
     track = _load(args.track)
     style = _style_for(args, track)
     _init(args)
-    return track, style, build_track_mesh(build_table(track, ds=0.05), style)
+    table = build_table(track, ds=0.05)
+    mesh = build_track_mesh(table, style)
+    return (track, style, mesh, table) if with_table else (track, style, mesh)
+
+
+def ride_triangle_counts(table, style, mesh, fps: float = 30.0) -> dict:
+    """Drawn triangles per frame along the on-ride camera path (LOD auto).
+
+    The ride is timed by the simulator with the default train (5 cars of the style's car
+    length); each frame's camera eye is the on-ride rider's (:func:`tcoaster.render.ride.
+    rider_pose`), and :func:`tcoaster.lod.select_lod` picks the levels. Returns ``frames``,
+    ``fps`` and the ``min``, ``median`` and ``max`` of the drawn triangles per frame.
+    """
+    import numpy as np
+
+    from .lod import select_lod
+    from .physics import SimParams, Train
+    from .render.ride import rider_pose, ride_timing, simulate_ride
+    from .render.scene import CAR_GAP, TrackPath
+
+    if not (fps > 0):
+        raise OptionError(f"--fps: expected a number > 0, found {fps}")
+    path = TrackPath(table)
+    rows, summary = simulate_ride(table, Train.uniform(5, 600.0, style.car.length, CAR_GAP),
+                                  SimParams())
+    n = int(np.floor(float(summary["ride_time_s"]) * fps)) + 1
+    timing = ride_timing(rows, summary, np.arange(n) / fps, path.length, path.closed)
+    back, eye_offset = rider_pose(style)
+    eyes = np.array([path.point(s - back) + eye_offset * path.up(s - back)
+                     for s in np.asarray(timing.s, dtype=np.float64)])
+    counts = np.array([sel.triangles["total_triangles"] for sel in select_lod(mesh, eyes)])
+    return {"frames": int(n), "fps": float(fps), "min": int(counts.min()),
+            "median": float(np.median(counts)), "max": int(counts.max())}
 
 
 def format_lod_table(style_name: str, rows: list[dict]) -> str:
@@ -82,16 +114,24 @@ def skipped_lines(skipped) -> list[str]:
 
 def cmd_lod(args) -> int:
     """``tcoaster lod TRACK [--style S] [--json]``: triangles per LOD level, whole track."""
-    _, style, mesh = _build(args)
+    _, style, mesh, table = _build(args, with_table=True)
     rows = mesh.lod_table()
     skipped = [{"segment": s.segment, "t": s.t, "reason": s.reason}
                for s in mesh.skipped_supports]
+    ride = ride_triangle_counts(table, style, mesh, args.fps) if args.ride else None
     if args.json:
-        print(json.dumps({"style": style.name, "levels": rows, "skipped_supports": skipped}))
+        out = {"style": style.name, "levels": rows, "skipped_supports": skipped}
+        if ride is not None:
+            out["ride"] = ride
+        print(json.dumps(out))
     else:
         print(format_lod_table(style.name, rows))
         for line in skipped_lines(mesh.skipped_supports):
             print(line)
+        if ride is not None:
+            print(f"on-ride camera, LOD auto, {ride['frames']} frames at {ride['fps']:g} fps: "
+                  f"drawn triangles min {ride['min']}, median {ride['median']:.0f}, max "
+                  f"{ride['max']}")
     return EXIT_OK
 
 
@@ -140,6 +180,10 @@ def register(sub, add_arch: Callable[[argparse.ArgumentParser], None]) -> None:
     p.add_argument("track", metavar="TRACK")
     p.add_argument("--style", default=None, help=style_help)
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--ride", action="store_true",
+                   help="also count the triangles drawn per frame along the on-ride camera "
+                        "path (LOD auto): min / median / max")
+    p.add_argument("--fps", type=float, default=30.0, help="frames per second of --ride")
     add_arch(p)
     p.set_defaults(func=cmd_lod)
 

@@ -462,3 +462,13 @@ def test_merge_parts_for_a_single_draw_call():
     assert one.triangles.max() == one.n_vertices - 1
     np.testing.assert_array_equal(one.positions[one.triangles[-1]],
                                   parts[-1].positions[parts[-1].triangles[-1]])
+
+
+def test_lod_ride_counts_lie_between_the_coarsest_and_finest_level(capsys):
+    assert cli(["lod", "default", "--ride", "--json", "--fps", "2"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    totals = [row["total_triangles"] for row in out["levels"]]
+    ride = out["ride"]
+    assert ride["fps"] == 2.0 and ride["frames"] > 100  # the ride lasts over 50 s
+    assert totals[-1] <= ride["min"] <= ride["median"] <= ride["max"] <= totals[0]
+    assert ride["max"] < totals[0]  # the far side of the track is always drawn coarser
