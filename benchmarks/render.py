@@ -7,10 +7,18 @@ in the same run; the first frame (compilation or offline-cache load) is timed se
 
     python benchmarks/render.py [--size 1280x720] [--frames 60] [--rings 3125] [--arch cpu]
                                 [--llvmpipe]
+    python benchmarks/render.py --track default [--frames 60] [--lod 0 auto] [--llvmpipe]
 
 ``--llvmpipe`` adds Mesa's software OpenGL (moderngl, EGL standalone context; not a tcoaster
 dependency) drawing the same triangles with the same shading, interleaved with the others, and
 the coverage IoU of one frame rendered by both over a black background.
+
+``--track NAME`` replaces the synthetic scene by a real ride: the track's mesh at every LOD
+plus the ground (:class:`tcoaster.render.scene.RideScene`, no train, so the mesh is static
+and llvmpipe draws exactly the same triangles), viewed by ``tcoaster render``'s on-ride camera
+(the matrices ``--dump-cameras`` writes) at ``--frames`` times spread evenly over the whole
+ride, with the ride's sky, fog, lighting and the style's culling; each ``--lod`` entry (``0``,
+``1``, ... or ``auto``: :func:`tcoaster.lod.select_lod` per frame) is one table.
 """
 from __future__ import annotations
 
@@ -113,7 +121,9 @@ void main() {
 
 
 def llvmpipe_renderer(scene, w, h, proj, opts):
-    """A function view -> RGB image drawing ``scene`` with Mesa llvmpipe, or None."""
+    """A function ``(view, indices=None, proj=None) -> RGB image`` drawing ``scene`` (or its
+    triangles ``indices``, whose index buffer is uploaded on first use and kept) with Mesa
+    llvmpipe, or None when moderngl or EGL is missing."""
     try:
         import moderngl
         ctx = moderngl.create_standalone_context(backend="egl")
@@ -123,9 +133,18 @@ def llvmpipe_renderer(scene, w, h, proj, opts):
     v, n, c, idx = scene
     prog = ctx.program(vertex_shader=LLVMPIPE_VS, fragment_shader=LLVMPIPE_FS)
     sky = ctx.program(vertex_shader=SKY_VS, fragment_shader=SKY_FS)
-    data = np.concatenate([v, n, c.astype(np.float32) / 255.0], axis=1).astype("f4")
-    vao = ctx.vertex_array(prog, [(ctx.buffer(data.tobytes()), "3f 3f 3f", "pos", "nrm", "col")],
-                           ctx.buffer(idx.astype("i4").tobytes()))
+    col = c.astype(np.float32) / 255.0 if np.issubdtype(c.dtype, np.integer) else c
+    data = np.concatenate([v, n, col], axis=1).astype("f4")
+    vbo = ctx.buffer(data.tobytes())
+    vaos = {}
+
+    def vao_of(tris):
+        key = id(tris)
+        if key not in vaos:
+            vaos[key] = (tris, ctx.vertex_array(
+                prog, [(vbo, "3f 3f 3f", "pos", "nrm", "col")],
+                ctx.buffer(np.ascontiguousarray(tris, dtype="i4").tobytes())))
+        return vaos[key][1]
     quad = ctx.buffer(np.array([-1, -1, 3, -1, -1, 3], "f4").tobytes())
     sky_vao = ctx.vertex_array(sky, [(quad, "2f", "xy")])
     fbo = ctx.simple_framebuffer((w, h))
@@ -139,8 +158,8 @@ def llvmpipe_renderer(scene, w, h, proj, opts):
     sky["zenith"].value, sky["horizon"].value = tuple(zenith), tuple(horizon)
     print(f"llvmpipe: {ctx.info['GL_RENDERER']}")
 
-    def render(view):
-        vp = proj @ view
+    def render(view, indices=None, proj_=None):
+        vp = (proj if proj_ is None else proj_) @ view
         fbo.clear(0.0, 0.0, 0.0, 1.0, depth=1.0)
         ctx.disable(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
         sky["inv_vp"].write(np.linalg.inv(vp).T.astype("f4").tobytes())
@@ -151,7 +170,7 @@ def llvmpipe_renderer(scene, w, h, proj, opts):
             ctx.enable(moderngl.CULL_FACE)
         prog["vp"].write(vp.T.astype("f4").tobytes())
         prog["eye"].value = tuple(np.linalg.inv(view)[:3, 3])
-        vao.render()
+        vao_of(idx if indices is None else indices).render()
         return np.frombuffer(fbo.read(components=3), np.uint8).reshape(h, w, 3)[::-1]
 
     return render

@@ -31,7 +31,7 @@ from .train import *  # noqa: F401,F403
 
 
 @ti.kernel
-def kernel_simulate(geo: f64_3d, sc: f64_3d, samp_seg: i32_2d, back: f64_3d, tk: f64_2d,
+def kernel_simulate(geo: f64_3d, sc: f64_3d, samp_seg: i32_2d, chain: f64_3d, tk: f64_2d,
                     seg_start: f64_2d, seg_beh: i32_2d, seg_par: f64_3d, run_end: f64_2d,
                     n_seg: i32_1d, car: f64_2d, vtrack: i32_1d, vncar: i32_1d, vpar: f64_2d,
                     vmass: f64_2d, cfg: f64_1d, n_steps: ti.i32, n_total: ti.i32,
@@ -104,7 +104,7 @@ def kernel_simulate(geo: f64_3d, sc: f64_3d, samp_seg: i32_2d, back: f64_3d, tk:
                 else:
                     ev0 = evc
                     if have_evc == 0:
-                        ev0 = func_eval(s, v, phase, 0.0, i_v, k, sc, samp_seg, back, tk,
+                        ev0 = func_eval(s, v, phase, 0.0, i_v, k, sc, samp_seg, chain, tk,
                                         seg_start, seg_beh, seg_par, n_seg, car, vncar, vpar,
                                         vmass, cfg, False)
                     a0 = func_accel(ev0, v)
@@ -113,16 +113,16 @@ def kernel_simulate(geo: f64_3d, sc: f64_3d, samp_seg: i32_2d, back: f64_3d, tk:
                     if integ == INT_RK4:
                         v2 = v + 0.5 * dt * a0
                         ev = func_eval(s + 0.5 * dt * v, v2, phase, 0.0, i_v, k, sc, samp_seg,
-                                       back, tk, seg_start, seg_beh, seg_par, n_seg, car, vncar,
+                                       chain, tk, seg_start, seg_beh, seg_par, n_seg, car, vncar,
                                        vpar, vmass, cfg, False)
                         a2 = func_accel(ev, v2)
                         v3 = v + 0.5 * dt * a2
                         ev = func_eval(s + 0.5 * dt * v2, v3, phase, 0.0, i_v, k, sc, samp_seg,
-                                       back, tk, seg_start, seg_beh, seg_par, n_seg, car, vncar,
+                                       chain, tk, seg_start, seg_beh, seg_par, n_seg, car, vncar,
                                        vpar, vmass, cfg, False)
                         a3 = func_accel(ev, v3)
                         v4 = v + dt * a3
-                        ev = func_eval(s + dt * v3, v4, phase, 0.0, i_v, k, sc, samp_seg, back,
+                        ev = func_eval(s + dt * v3, v4, phase, 0.0, i_v, k, sc, samp_seg, chain,
                                        tk, seg_start, seg_beh, seg_par, n_seg, car, vncar, vpar,
                                        vmass, cfg, False)
                         a4 = func_accel(ev, v4)
@@ -135,7 +135,7 @@ def kernel_simulate(geo: f64_3d, sc: f64_3d, samp_seg: i32_2d, back: f64_3d, tk:
                         v1 = v + dt * a0
                         s1 = s + dt * v1
                     if v != 0.0 and (v1 == 0.0 or (v1 > 0.0) != (v > 0.0)):
-                        evs = func_eval(s1, 0.0, phase, 0.0, i_v, k, sc, samp_seg, back, tk,
+                        evs = func_eval(s1, 0.0, phase, 0.0, i_v, k, sc, samp_seg, chain, tk,
                                         seg_start, seg_beh, seg_par, n_seg, car, vncar, vpar,
                                         vmass, cfg, False)
                         if ti.abs(evs[0]) <= evs[2]:
@@ -165,7 +165,7 @@ def kernel_simulate(geo: f64_3d, sc: f64_3d, samp_seg: i32_2d, back: f64_3d, tk:
                     a_p = 0.0
                     if pc == 0:
                         a_p = (v - v_old) / dt
-                    ev1 = func_eval(s, v_p, phase, a_p, i_v, k, sc, samp_seg, back,
+                    ev1 = func_eval(s, v_p, phase, a_p, i_v, k, sc, samp_seg, chain,
                                     tk, seg_start, seg_beh, seg_par, n_seg, car, vncar, vpar,
                                     vmass, cfg, True)
                     lift_prev = ev1[3]
@@ -225,14 +225,14 @@ def kernel_simulate(geo: f64_3d, sc: f64_3d, samp_seg: i32_2d, back: f64_3d, tk:
                     a_nrun += 1.0
                 if event != END_RAN_OFF:
                     if need_g == 1 and not diff:
-                        gf = func_eval(s, v, phase, a_t, i_v, k, sc, samp_seg, back, tk,
+                        gf = func_eval(s, v, phase, a_t, i_v, k, sc, samp_seg, chain, tk,
                                        seg_start, seg_beh, seg_par, n_seg, car, vncar, vpar,
                                        vmass, cfg, True)
                         if phase != PH_WAITING:
                             evc = gf
                             have_evc = 1
                     if diff:
-                        gd = func_gforces_difference(s, v, i_v, k, geo, sc, back, tk, car,
+                        gd = func_gforces_difference(s, v, i_v, k, geo, sc, chain, tk, car,
                                                      vncar, vpar, vmass, cfg, gst, gvalid)
                         for q in ti.static(range(10)):
                             gf[8 + q] = gd[q]

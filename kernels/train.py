@@ -115,26 +115,23 @@ def func_lerp_vec(geo: ti.template(), k: ti.i32, i: ti.i32, w: ti.f64, f: ti.i32
 
 
 @ti.func
-def func_car_front(back: ti.template(), car: ti.template(), tk: ti.template(), k: ti.i32,
-                   c: ti.i32, f: ti.f64, fp: ti.f64) -> vec3:
-    """Back point ``b`` of car ``c`` with front ``f`` (``fp = df/ds``): returns (b, b', ok)."""
-    li = ti.cast(car[c, 0], ti.i32)
-    ds = tk[k, 0]
-    inv_ds = tk[k, 4]
-    fw = func_wrap(f, tk[k, 1], tk[k, 5], tk[k, 2])
-    i = func_interval(fw, inv_ds, tk[k, 3])
-    w = (fw - i * ds) * inv_ds
-    d0 = back[k, li, i]
-    d1 = back[k, li, i + 1]
-    delta = d0 + w * (d1 - d0)
-    b = f - delta
-    bp = fp * (1.0 - (d1 - d0) * inv_ds)
-    return vec3(b, bp, 0.0)
+def func_car_back(chain: ti.template(), k: ti.i32, c: ti.i32, s: ti.f64, i0: ti.i32, w0: ti.f64,
+                  inv_ds: ti.f64) -> vec3:
+    """Back point of car ``c`` for a train whose front is at ``s`` (interval ``i0``, weight
+    ``w0`` of the folded ``s``): returns ``(b, db/ds, 0)``.
+
+    ``chain[k, i, c]`` is the arc distance from the train's front at sample ``i`` to car
+    ``c``'s back (the chord chain, :func:`tcoaster.physics_prep.train_back_table`); the lookups
+    of all cars share the front's interval, so they do not wait on each other.
+    """
+    d0 = chain[k, i0, c]
+    d1 = chain[k, i0 + 1, c]
+    return vec3(s - (d0 + w0 * (d1 - d0)), 1.0 - (d1 - d0) * inv_ds, 0.0)
 
 
 @ti.func
 def func_eval(s: ti.f64, v: ti.f64, phase: ti.i32, a_t: ti.f64, i_v: ti.i32, k: ti.i32,
-              sc: ti.template(), samp_seg: ti.template(), back: ti.template(),
+              sc: ti.template(), samp_seg: ti.template(), chain: ti.template(),
               tk: ti.template(), seg_start: ti.template(), seg_beh: ti.template(),
               seg_par: ti.template(), n_seg: ti.template(), car: ti.template(),
               vncar: ti.template(), vpar: ti.template(), vmass: ti.template(),
@@ -179,8 +176,11 @@ def func_eval(s: ti.f64, v: ti.f64, phase: ti.i32, a_t: ti.f64, i_v: ti.i32, k: 
     f = s
     fp = 1.0
     b = s
+    s0 = func_wrap(s, length, inv_len, closed)
+    i0 = func_interval(s0, inv_ds, n)
+    w0 = (s0 - i0 * ds) * inv_ds
     for c in range(vncar[i_v]):
-        bb = func_car_front(back, car, tk, k, c, f, fp)
+        bb = func_car_back(chain, k, c, s, i0, w0, inv_ds)
         b = bb[0]
         sig = 0.5 * (f + b)
         sigp = 0.5 * (fp + bb[1])
@@ -281,7 +281,7 @@ def func_accel(ev: ti.template(), v: ti.f64) -> ti.f64:
 
 @ti.func
 def func_gforces_difference(s: ti.f64, v: ti.f64, i_v: ti.i32, k: ti.i32, geo: ti.template(),
-                            sc: ti.template(), back: ti.template(), tk: ti.template(),
+                            sc: ti.template(), chain: ti.template(), tk: ti.template(),
                             car: ti.template(), vncar: ti.template(), vpar: ti.template(),
                             vmass: ti.template(), cfg: ti.template(), gst: ti.template(),
                             gvalid: ti.i32) -> vec10:
@@ -316,8 +316,11 @@ def func_gforces_difference(s: ti.f64, v: ti.f64, i_v: ti.i32, k: ti.i32, geo: t
         valid = 0.0
     f = s
     fp = 1.0
+    s0 = func_wrap(s, length, tk[k, 5], closed)
+    i0 = func_interval(s0, tk[k, 4], n)
+    w0 = (s0 - i0 * ds) * tk[k, 4]
     for c in range(vncar[i_v]):
-        bb = func_car_front(back, car, tk, k, c, f, fp)
+        bb = func_car_back(chain, k, c, s, i0, w0, tk[k, 4])
         b = bb[0]
         sig = 0.5 * (f + b)
         m = vmass[i_v, c]

@@ -171,6 +171,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("tcoaster: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # e.g. `tcoaster info x | head -1`: the reader left, not an error
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_OK
     return EXIT_ERROR
 
 

@@ -349,6 +349,18 @@ def _prepared(table: TrackTable, lengths: np.ndarray) -> dict:
     return per_table[key]
 
 
+def _chain(table: TrackTable, prep: dict, lengths: np.ndarray, car: np.ndarray,
+           n_cars: int) -> np.ndarray:
+    """:func:`tcoaster.physics_prep.train_back_table`, cached per table and train."""
+    from .physics_prep import train_back_table
+
+    per_table = _PREP_CACHE.setdefault(table, {})
+    key = ("chain", tuple(float(x) for x in lengths), car[:n_cars].tobytes())
+    if key not in per_table:
+        per_table[key] = train_back_table(prep, car, n_cars)
+    return per_table[key]
+
+
 def car_array(train: Train) -> tuple[np.ndarray, np.ndarray]:
     """``car[16, 4]`` (length-table index, gap m, wheel sets, 0) and the distinct lengths."""
     lengths = sorted({c.length for c in train.cars})
@@ -434,6 +446,7 @@ def setup(track_or_table, train: Train | None = None, params: SimParams | None =
     var = variant_arrays(table, train, params, variants)
     car, lengths = car_array(train)
     prep = _prepared(table, lengths)
+    prep = dict(prep, chain=_chain(table, prep, lengths, car, len(train.cars)))
     state, acc = initial_state(prep, var)
     n = state.shape[0]
     gst = np.zeros((n, MAX_CARS + 1, 7) if params.g_method == "difference" else (1, 1, 7))
@@ -509,7 +522,7 @@ def simulate(track_or_table, train: Train | None = None, params: SimParams | Non
     while step < run.n_total:
         buf = np.full((n, rows, kp.NTR), np.nan) if run.every else dummy
         row0 = step // run.every if run.every else 0
-        kp.kernel_simulate(p["geo"], p["sc"], p["samp_seg"], p["back"], p["tk"], p["seg_start"],
+        kp.kernel_simulate(p["geo"], p["sc"], p["samp_seg"], p["chain"], p["tk"], p["seg_start"],
                            p["seg_beh"], p["seg_par"], p["run_end"], p["n_seg"], run.car,
                            v["vtrack"], v["vncar"], v["vpar"], v["vmass"], run.cfg, run.chunk,
                            run.n_total, run.every, row0, run.state, run.acc, run.gst, buf)

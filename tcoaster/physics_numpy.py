@@ -63,14 +63,14 @@ class _Model:
             g = np.where(move, g + 1, g)
         return g
 
-    def back(self, c, f, fp):
-        li = int(self.car[c, 0])
-        fw = _wrap(f, self.length, self.closed)
+    def back(self, c, s):
+        """Car ``c``'s back point and its d/ds for a train front at ``s`` (``func_car_back``)."""
+        fw = _wrap(s, self.length, self.closed)
         i = _interval(fw, self.ds, self.n)
         w = (fw - i * self.ds) / self.ds
-        d0 = self.p["back"][self.k, li, i]
-        d1 = self.p["back"][self.k, li, i + 1]
-        return f - (d0 + w * (d1 - d0)), fp * (1.0 - (d1 - d0) / self.ds)
+        d0 = self.p["chain"][self.k, i, c]
+        d1 = self.p["chain"][self.k, i + 1, c]
+        return s - (d0 + w * (d1 - d0)), 1.0 - (d1 - d0) / self.ds
 
     def hermite_d(self, i, w):
         sc, k, ds = self.p["sc"], self.k, self.ds
@@ -100,7 +100,7 @@ class _Model:
         f, fp, b = s.copy(), np.ones_like(s), s.copy()
         for c in range(self.cmax):
             on = c < self.ncar
-            bc, bp = self.back(c, f, fp)
+            bc, bp = self.back(c, s)
             b = np.where(on, bc, b)
             sig = 0.5 * (f + bc)
             sigp = 0.5 * (fp + bp)
@@ -170,7 +170,7 @@ class _Model:
         rows = np.arange(nv)
         for c in range(self.cmax):
             on = c < self.ncar
-            bc, bp = self.back(c, f, fp)
+            bc, bp = self.back(c, s)
             sig = 0.5 * (f + bc)
             m = self.mass[:, c]
             sw, i, w = self.locate(sig)

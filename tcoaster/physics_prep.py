@@ -89,6 +89,36 @@ def chord_back_offsets(geo: np.ndarray, ds: float, length: float, closed: bool, 
     return hi
 
 
+def train_back_table(prep: dict, car: np.ndarray, n_cars: int) -> np.ndarray:
+    """The chord chain of one train: ``chain[K, S, n_cars]``, the arc distance (m) from the
+    train's front point at sample ``i`` (``s = i ds``) back to car ``c``'s back point.
+
+    Car 0's front is the train's front; car ``c``'s back is its front minus the chord back
+    offset (``prep["back"]`` of its length, interpolated linearly at the front, as on a
+    sample), and car ``c + 1``'s front is that back minus the gap ``car[c, 1]``. The kernels
+    interpolate this table linearly at the train's front, so the cars' lookups are
+    independent of each other (and ``db/ds`` is the table's slope, exactly consistent with
+    the interpolated positions, which keeps the energy balance exact).
+    """
+    tk, back = prep["tk"], prep["back"]
+    k_count, s_max = prep["sc"].shape[:2]
+    out = np.zeros((k_count, s_max, max(int(n_cars), 1)))
+    for k in range(k_count):
+        ds, length, closed, n = float(tk[k, 0]), float(tk[k, 1]), tk[k, 2] > 0.5, int(tk[k, 3])
+        s = np.arange(n) * ds
+        f = s.copy()
+        for c in range(int(n_cars)):
+            li = int(car[c, 0])
+            fw = f - length * np.floor(f / length) if closed else f
+            i = np.clip(np.floor(fw / ds), 0, n - 2).astype(np.int64)
+            w = (fw - i * ds) / ds
+            d0, d1 = back[k, li, i], back[k, li, i + 1]
+            b = f - (d0 + w * (d1 - d0))
+            out[k, :n, c] = s - b
+            f = b - car[c, 1]
+    return out
+
+
 def station_run_end(seg_beh: np.ndarray, seg_start: np.ndarray, n_seg: int, length: float,
                     closed: bool) -> np.ndarray:
     """Distance (m) from the start to the end of the station run holding each segment.

@@ -21,7 +21,7 @@ class _Scalar:
         self.ds, self.length, self.closed, self.n = (float(x) for x in p["tk"][k, :4])
         self.sc = p["sc"][k].tolist()
         self.seg = p["samp_seg"][k].tolist()
-        self.back = p["back"][k].tolist()
+        self.chain = p["chain"][k].tolist()
         self.start = p["seg_start"][k].tolist()
         self.beh = p["seg_beh"][k].tolist()
         self.par = p["seg_par"][k].tolist()
@@ -48,12 +48,13 @@ class _Scalar:
         """(midpoint, d midpoint / ds, mass) of every car, and the last car's back."""
         out = []
         f, fp, b = s, 1.0, s
+        _, i, w = self.locate(s)
+        row0, row1 = self.chain[i], self.chain[i + 1]
         for c in range(self.ncar):
-            li, gap = int(self.car[c][0]), self.car[c][1]
-            _, i, w = self.locate(f)
-            d0, d1 = self.back[li][i], self.back[li][i + 1]
-            b = f - (d0 + w * (d1 - d0))
-            bp = fp * (1.0 - (d1 - d0) / self.ds)
+            gap = self.car[c][1]
+            d0, d1 = row0[c], row1[c]
+            b = s - (d0 + w * (d1 - d0))
+            bp = 1.0 - (d1 - d0) / self.ds
             out.append((0.5 * (f + b), 0.5 * (fp + bp), self.mass[c], c))
             f, fp = b - gap, bp
         return out, b
