@@ -1,4 +1,4 @@
-"""Rasterizer frames/s at 1280x720 for a synthetic ride-like scene, per raster design.
+"""Rasterizer frames/s at 1280x720 on a synthetic ride-like scene or a real ride, per design.
 
 The scene: four 8-sided tubes (rails) of 0.13 m rings along a 400 m wavy curve, ~200k small
 triangles, plus two big ground triangles; the camera rides along the curve 1.2 m above it,
@@ -158,16 +158,21 @@ def llvmpipe_renderer(scene, w, h, proj, opts):
     sky["zenith"].value, sky["horizon"].value = tuple(zenith), tuple(horizon)
     print(f"llvmpipe: {ctx.info['GL_RENDERER']}")
 
-    def render(view, indices=None, proj_=None):
+    fog_uniform = prog["fog"].value
+    no_fog = (0.0, -1.0) + tuple(fog_uniform[2:])
+
+    def render(view, indices=None, proj_=None, mask=False):
+        """``mask``: black background and no fog (coverage masks; same context)."""
         vp = (proj if proj_ is None else proj_) @ view
         fbo.clear(0.0, 0.0, 0.0, 1.0, depth=1.0)
         ctx.disable(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
         sky["inv_vp"].write(np.linalg.inv(vp).T.astype("f4").tobytes())
-        if tuple(zenith) != (0.0, 0.0, 0.0) or tuple(horizon) != (0.0, 0.0, 0.0):
+        if not mask and (tuple(zenith) != (0.0, 0.0, 0.0) or tuple(horizon) != (0.0, 0.0, 0.0)):
             sky_vao.render()
         ctx.enable(moderngl.DEPTH_TEST)
         if opts.get("cull_backfaces", True):
             ctx.enable(moderngl.CULL_FACE)
+        prog["fog"].value = no_fog if mask else fog_uniform
         prog["vp"].write(vp.T.astype("f4").tobytes())
         prog["eye"].value = tuple(np.linalg.inv(view)[:3, 3])
         vao_of(idx if indices is None else indices).render()
@@ -176,77 +181,166 @@ def llvmpipe_renderer(scene, w, h, proj, opts):
     return render
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--size", default="1280x720")
-    ap.add_argument("--frames", type=int, default=60)
-    ap.add_argument("--rings", type=int, default=3125, help="rings per tube (16 tris each)")
-    ap.add_argument("--ssaa", type=int, default=1)
-    ap.add_argument("--arch", default="cpu")
-    ap.add_argument("--configs", nargs="+", default=["atomic:32", "tiled:32", "tiled:16"],
-                    help="design:tile_size entries")
-    ap.add_argument("--llvmpipe", action="store_true", help="also time Mesa llvmpipe")
-    args = ap.parse_args()
-    arch = runtime.init(args.arch)
-    from tcoaster.render.raster import Rasterizer, perspective
+def track_frames(track: str, n_frames: int, w: int, h: int, lods):
+    """A real ride: ``(scene, {lod: [(indices, view, proj), ...]}, opts, info)``.
 
-    w, h = (int(x) for x in args.size.lower().split("x"))
-    scene = ride_scene(args.rings)
-    print(f"machine: {platform.processor() or platform.machine()}, {platform.system()}, "
-          f"python {platform.python_version()}, taichi arch {arch}")
-    print(f"scene: {len(scene[3])} triangles ({len(scene[0])} vertices), image {w}x{h}, "
-          f"ssaa {args.ssaa}, {args.frames} frames")
-    proj = perspective(70.0, w / h, 0.1, 1000.0)
-    opts = dict(sun_dir=(0.4, 1.0, 0.3), fog=(100.0, 900.0, (0.75, 0.82, 0.95)),
-                background=((0.3, 0.5, 0.9), (0.75, 0.82, 0.95)), cull_backfaces=True)
-    views = list(cameras(args.frames))
-    rasterizers, first_s = {}, {}
-    for cfg in args.configs:
-        design, tile = cfg.split(":")
-        rasterizers[cfg] = Rasterizer(w, h, ssaa=args.ssaa, design=design, tile_size=int(tile))
-        t0 = time.perf_counter()
-        rasterizers[cfg].render(*scene, views[0], proj, **opts)
-        first_s[cfg] = time.perf_counter() - t0
-    renderers = {cfg: (lambda view, r=r: r.render(*scene, view, proj, **opts))
+    The scene is the track at every LOD plus the ground, static (no train); the cameras are
+    :func:`tcoaster.render.ride.render_ride`'s on-ride cameras (what ``--dump-cameras``
+    writes) at ``n_frames`` times spread evenly over the simulated ride."""
+    from tcoaster.geometry import build_table
+    from tcoaster.mesh import build_track_mesh
+    from tcoaster.physics import SimParams, Train
+    from tcoaster.render import cameras as cams
+    from tcoaster.render import ride
+    from tcoaster.render.scene import CAR_GAP, RideScene, TrackPath
+
+    trk = ride._load_track(track)
+    sty = ride._style(None, trk)
+    table = build_table(trk, ds=0.05)
+    mesh = build_track_mesh(table, sty)
+    path = TrackPath(table)
+    train = Train.uniform(5, 600.0, sty.car.length, CAR_GAP)
+    rows, summary = ride.simulate_ride(table, train, SimParams(duration=600.0))
+    ride_time = float(summary["ride_time_s"])
+    times = np.linspace(0.0, ride_time, n_frames, endpoint=False)
+    timing = ride.ride_timing(rows, summary, times, path.length, path.closed)
+    scene = RideScene(mesh, path, world=True, n_cars=0)
+    far = max(2000.0, 4.0 * scene.extent)
+    back, eye_offset = ride.rider_pose(sty)
+    cam_list = [cams.onride_camera(path, float(s) - back, eye_offset, w / h, far)
+                for s in timing.s]
+    frames = {}
+    for lod in lods:
+        if lod == "auto":
+            from tcoaster.lod import select_lod
+
+            sel = select_lod(mesh, np.array([c.eye for c in cam_list]))
+            idx = [scene.indices(selection=x) for x in sel]
+        else:
+            one = scene.indices(level=int(lod))
+            idx = [one] * len(cam_list)
+        frames[lod] = [(i, c.view, c.proj) for i, c in zip(idx, cam_list)]
+    opts = dict(sun_dir=ride.SUN_DIR, sun_intensity=ride.SUN_INTENSITY, ambient=ride.AMBIENT,
+                fog=scene.fog(), background=scene.background(),
+                cull_backfaces=sty.backface_culling)
+    info = (f"track {track} (style {sty.name}): {len(scene.vertices)} vertices at all LODs, "
+            f"ride {ride_time:.1f} s, on-ride camera at {n_frames} times over the ride")
+    return (scene.vertices, scene.normals, scene.colors), frames, opts, info
+
+
+def bench(title, vnc, frames, opts, rasterizers, gl, w, h):
+    """Time every renderer on ``frames`` [(indices, view, proj)], frame by frame in turn;
+    print a table, image agreement and (with ``gl``) the coverage IoU against llvmpipe."""
+    renderers = {cfg: (lambda fr, r=r: r.render(*vnc, fr[0], fr[1], fr[2], **opts))
                  for cfg, r in rasterizers.items()}
-    gl = llvmpipe_renderer(scene, w, h, proj, opts) if args.llvmpipe else None
     if gl is not None:
+        renderers["llvmpipe:-"] = lambda fr: gl(fr[1], fr[0], fr[2])
+    first_s = {}
+    for cfg, render in renderers.items():
         t0 = time.perf_counter()
-        gl(views[0])
-        first_s["llvmpipe:-"] = time.perf_counter() - t0
-        renderers["llvmpipe:-"] = gl
+        render(frames[0])
+        first_s[cfg] = time.perf_counter() - t0
     # frame by frame, every renderer in turn: load from other processes hits all alike
     times = {cfg: [] for cfg in renderers}
     cpu = {cfg: [] for cfg in renderers}
     images = {}
-    for view in views:
+    for fr in frames:
         for cfg, render in renderers.items():
             t0, c0 = time.perf_counter(), time.process_time()
-            images[cfg] = render(view)
+            images[cfg] = render(fr)
             times[cfg].append(time.perf_counter() - t0)
             cpu[cfg].append(time.process_time() - c0)
+    n_tris = np.array([len(fr[0]) for fr in frames])
+    print(f"\n== {title}: triangles per frame median {int(np.median(n_tris))} "
+          f"(min {n_tris.min()}, max {n_tris.max()}), {len(frames)} frames")
     print("wall = elapsed time per frame; cpu = CPU time of all this process's threads per frame")
     print(f"{'design':>8} {'tile':>5} {'first s':>8} {'median ms':>10} {'fps':>6} "
           f"{'best ms':>8} {'cpu ms':>7} {'bin entries':>12}")
+    med = {}
     for cfg in renderers:
         t = np.array(times[cfg]) * 1e3
+        med[cfg] = float(np.median(t))
         design, tile = cfg.split(":")
         bins = rasterizers[cfg].last_stats["bins"] if design == "tiled" else "-"
-        print(f"{design:>8} {tile:>5} {first_s[cfg]:8.2f} {np.median(t):10.2f} "
-              f"{1e3 / np.median(t):6.1f} {t.min():8.2f} {np.median(cpu[cfg]) * 1e3:7.2f} "
+        print(f"{design:>8} {tile:>5} {first_s[cfg]:8.2f} {med[cfg]:10.2f} "
+              f"{1e3 / med[cfg]:6.1f} {t.min():8.2f} {np.median(cpu[cfg]) * 1e3:7.2f} "
               f"{bins:>12}")
     names = list(images)
     for other in names[1:]:
         diff = np.abs(images[names[0]].astype(int) - images[other]).max(axis=2)
         print(f"last frame, {names[0]} vs {other}: identical pixels "
               f"{100 * np.mean(diff == 0):.3f} %, within 2 levels {100 * np.mean(diff <= 2):.3f} %")
-    if gl is not None:  # coverage masks over a black background, no fog
-        mask_opts = dict(opts, background=((0.0, 0.0, 0.0), (0.0, 0.0, 0.0)), fog=None)
-        gl_mask = llvmpipe_renderer(scene, w, h, proj, mask_opts)
-        a = np.any(gl_mask(views[-1]) > 0, axis=2)
-        b = np.any(rasterizers[names[0]].render(*scene, views[-1], proj, **mask_opts) > 0, axis=2)
-        iou = (a & b).sum() / (a | b).sum()
-        print(f"coverage IoU {names[0]} vs llvmpipe (last frame, black background): {iou:.5f}")
+    if gl is None:
+        return
+    for cfg in rasterizers:
+        print(f"speed {cfg} / llvmpipe (median frame time ratio): "
+              f"{med['llvmpipe:-'] / med[cfg]:.2f}x")
+    # coverage masks over a black background, no fog, every frame
+    mask_opts = dict(opts, background=((0.0, 0.0, 0.0), (0.0, 0.0, 0.0)), fog=None)
+    r = rasterizers[names[0]]
+    inter = union = 0
+    worst = 1.0
+    for idx, view, proj in frames:
+        a = np.any(gl(view, idx, proj, mask=True) > 0, axis=2)
+        b = np.any(r.render(*vnc, idx, view, proj, **mask_opts) > 0, axis=2)
+        i, u = int((a & b).sum()), int((a | b).sum())
+        inter, union = inter + i, union + u
+        if u:
+            worst = min(worst, i / u)
+    print(f"coverage IoU {names[0]} vs llvmpipe (black background, no fog), all "
+          f"{len(frames)} frames: {inter / max(union, 1):.5f} (worst frame {worst:.5f})")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--size", default="1280x720")
+    ap.add_argument("--frames", type=int, default=60)
+    ap.add_argument("--rings", type=int, default=3125, help="rings per tube (16 tris each)")
+    ap.add_argument("--track", default=None,
+                    help="a bundled track name or .coaster file instead of the synthetic scene")
+    ap.add_argument("--lod", nargs="+", default=["0", "auto"],
+                    help="with --track: LOD levels to time (integers or auto)")
+    ap.add_argument("--ssaa", type=int, default=1)
+    ap.add_argument("--arch", default="cpu")
+    ap.add_argument("--configs", nargs="+", default=None,
+                    help="design:tile_size entries (default atomic:32 tiled:32 tiled:16; "
+                         "atomic:32 with --track)")
+    ap.add_argument("--llvmpipe", action="store_true", help="also time Mesa llvmpipe")
+    args = ap.parse_args()
+    if args.configs is None:
+        args.configs = ["atomic:32"] if args.track else ["atomic:32", "tiled:32", "tiled:16"]
+    arch = runtime.init(args.arch)
+    from tcoaster.render.raster import Rasterizer, perspective
+
+    w, h = (int(x) for x in args.size.lower().split("x"))
+    print(f"machine: {platform.processor() or platform.machine()}, {platform.system()}, "
+          f"python {platform.python_version()}, taichi arch {arch}, image {w}x{h}, "
+          f"ssaa {args.ssaa}")
+    if args.track:
+        vnc, runs, opts, info = track_frames(args.track, args.frames, w, h, args.lod)
+        print(info)
+    else:
+        scene = ride_scene(args.rings)
+        vnc = scene[:3]
+        print(f"scene: {len(scene[3])} triangles ({len(scene[0])} vertices), "
+              f"{args.frames} frames")
+        proj = perspective(70.0, w / h, 0.1, 1000.0)
+        opts = dict(sun_dir=(0.4, 1.0, 0.3), fog=(100.0, 900.0, (0.75, 0.82, 0.95)),
+                    background=((0.3, 0.5, 0.9), (0.75, 0.82, 0.95)), cull_backfaces=True)
+        runs = {"synthetic": [(scene[3], v, proj) for v in cameras(args.frames)]}
+    rasterizers = {}
+    for cfg in args.configs:
+        design, tile = cfg.split(":")
+        rasterizers[cfg] = Rasterizer(w, h, ssaa=args.ssaa, design=design, tile_size=int(tile))
+    gl = None
+    if args.llvmpipe:
+        first = next(iter(runs.values()))[0]
+        gl = llvmpipe_renderer(vnc + (first[0],), w, h, first[2], opts)
+    else:
+        print("llvmpipe: skipped (add --llvmpipe; needs moderngl, not a tcoaster dependency)")
+    for name, frames in runs.items():
+        title = name if name == "synthetic" else f"LOD {name}"
+        bench(title, vnc, frames, opts, rasterizers, gl, w, h)
 
 
 if __name__ == "__main__":

@@ -133,7 +133,9 @@ def kernel_transform(vertices: f32_2d, view_proj: f32_2d, n_vertices: ti.i32, wi
     view_proj : ndarray[4, 4] float32, row-major ``proj @ view``.
     width, height : sample grid (pixels times the supersampling factor).
     clip_pos : ndarray[cap >= N, 4] float32 (out), clip coordinates.
-    screen_pos : ndarray[cap >= N, 4] float32 (out), :func:`func_project` of each vertex.
+    screen_pos : ndarray[cap >= N, 4] float32 (out), :func:`func_project` of each vertex;
+        ``[vi, 3] = -1`` for a vertex behind the near plane (:func:`kernel_clip` counts the
+        corners in front from it and reads ``clip_pos`` only for triangles that need cutting).
     """
     for vi in range(n_vertices):
         m = ti.Matrix.zero(ti.f32, 4, 4)
@@ -141,6 +143,8 @@ def kernel_transform(vertices: f32_2d, view_proj: f32_2d, n_vertices: ti.i32, wi
             m[r, s] = view_proj[r, s]
         c = m @ ti.Vector([vertices[vi, 0], vertices[vi, 1], vertices[vi, 2], func_f(1.0)])
         sv = func_project(c, ti.cast(width, ti.f32), ti.cast(height, ti.f32))
+        if func_near(c) < func_f(0.0):
+            sv[3] = func_f(-1.0)  # behind the near plane: kernel_clip counts it from here
         for r in ti.static(range(4)):
             clip_pos[vi, r] = c[r]
             screen_pos[vi, r] = sv[r]
@@ -165,56 +169,76 @@ def kernel_clip(clip_pos: f32_2d, screen_pos: f32_2d, indices: i32_2d, n_vertice
         i1 = indices[i_t, 1]
         i2 = indices[i_t, 2]
         if 0 <= ti.min(i0, i1, i2) and ti.max(i0, i1, i2) < n_vertices:
-            p0 = func_load_vertex(clip_pos, i0, 0)
-            p1 = func_load_vertex(clip_pos, i1, 1)
-            p2 = func_load_vertex(clip_pos, i2, 2)
+            s0 = func_vec4(screen_pos, i0)
+            s1 = func_vec4(screen_pos, i1)
+            s2 = func_vec4(screen_pos, i2)
             zero = func_f(0.0)
-            n_in = ti.cast(func_near(p0) >= zero, ti.i32) + ti.cast(func_near(p1) >= zero, ti.i32) \
-                + ti.cast(func_near(p2) >= zero, ti.i32)
-            # trivially outside one side plane: nothing to draw
-            outside = (p0[0] > p0[3] and p1[0] > p1[3] and p2[0] > p2[3]) \
-                or (p0[0] < -p0[3] and p1[0] < -p1[3] and p2[0] < -p2[3]) \
-                or (p0[1] > p0[3] and p1[1] > p1[3] and p2[1] > p2[3]) \
-                or (p0[1] < -p0[3] and p1[1] < -p1[3] and p2[1] < -p2[3])
-            if n_in == 3 and not outside:  # the common case: corners projected per vertex
-                func_emit(2 * i_t, func_vec4(screen_pos, i0), func_vec4(screen_pos, i1),
-                          func_vec4(screen_pos, i2), p0, p1, p2, False, width, height,
+            # corners in front of the near plane (kernel_transform marks the others w' = -1)
+            n_in = ti.cast(s0[3] >= zero, ti.i32) + ti.cast(s1[3] >= zero, ti.i32) \
+                + ti.cast(s2[3] >= zero, ti.i32)
+            if n_in == 3:  # the common case: corners projected per vertex, no clip data read
+                # (a triangle wholly beside the screen gets an empty box in func_emit)
+                dummy = ti.Vector.zero(ti.f32, 7)
+                func_emit(2 * i_t, s0, s1, s2, dummy, dummy, dummy, False, width, height,
                           cull_backfaces, tri_screen, tri_bary, tri_flag, tri_bbox)
-            elif n_in > 0 and not outside:
-                q0 = p0
-                q1 = p1
-                q2 = p2
-                q3 = p2
-                n_q = 3
-                if n_in == 1:
-                    for _ in ti.static(range(2)):  # rotate the inside corner to p0
-                        if func_near(p0) < zero:
-                            tmp = p0
-                            p0 = p1
-                            p1 = p2
-                            p2 = tmp
-                    q0 = p0
-                    q1 = func_cut(p0, p1)
-                    q2 = func_cut(p0, p2)
-                elif n_in == 2:
-                    for _ in ti.static(range(2)):  # rotate the outside corner to p2
-                        if func_near(p2) >= zero:
-                            tmp = p0
-                            p0 = p1
-                            p1 = p2
-                            p2 = tmp
-                    q0 = p0
-                    q1 = p1
-                    q2 = func_cut(p1, p2)
-                    q3 = func_cut(p0, p2)
-                    n_q = 4
-                wf = ti.cast(width, ti.f32)
-                hf = ti.cast(height, ti.f32)
-                s0 = func_project(q0, wf, hf)
-                s2 = func_project(q2, wf, hf)
-                func_emit(2 * i_t, s0, func_project(q1, wf, hf), s2, q0, q1, q2, True, width,
-                          height, cull_backfaces, tri_screen, tri_bary, tri_flag, tri_bbox)
-                if n_q == 4:
-                    func_emit(2 * i_t + 1, s0, s2, func_project(q3, wf, hf), q0, q2, q3, True,
-                              width, height, cull_backfaces, tri_screen, tri_bary, tri_flag,
-                              tri_bbox)
+            elif n_in > 0:
+                p0 = func_load_vertex(clip_pos, i0, 0)
+                p1 = func_load_vertex(clip_pos, i1, 1)
+                p2 = func_load_vertex(clip_pos, i2, 2)
+                # trivially outside one side plane: nothing to draw
+                outside = (p0[0] > p0[3] and p1[0] > p1[3] and p2[0] > p2[3]) \
+                    or (p0[0] < -p0[3] and p1[0] < -p1[3] and p2[0] < -p2[3]) \
+                    or (p0[1] > p0[3] and p1[1] > p1[3] and p2[1] > p2[3]) \
+                    or (p0[1] < -p0[3] and p1[1] < -p1[3] and p2[1] < -p2[3])
+                if not outside:
+                    func_clip_emit(i_t, p0, p1, p2, n_in, width, height, cull_backfaces,
+                                   tri_screen, tri_bary, tri_flag, tri_bbox)
+
+
+@ti.func
+def func_clip_emit(i_t, p0, p1, p2, n_in, width, height, cull_backfaces,
+                   tri_screen: ti.template(), tri_bary: ti.template(), tri_flag: ti.template(),
+                   tri_bbox: ti.template()):
+    """Cut a triangle with ``n_in`` (1 or 2) corners in front of the near plane and emit the
+    one or two pieces into slots ``2 i_t`` and ``2 i_t + 1``."""
+    zero = func_f(0.0)
+    a0 = p0  # rotated below
+    a1 = p1
+    a2 = p2
+    q0 = a0
+    q1 = a1
+    q2 = a2
+    q3 = a2
+    n_q = 3
+    if n_in == 1:
+        for _ in ti.static(range(2)):  # rotate the inside corner to a0
+            if func_near(a0) < zero:
+                tmp = a0
+                a0 = a1
+                a1 = a2
+                a2 = tmp
+        q0 = a0
+        q1 = func_cut(a0, a1)
+        q2 = func_cut(a0, a2)
+    elif n_in == 2:
+        for _ in ti.static(range(2)):  # rotate the outside corner to a2
+            if func_near(a2) >= zero:
+                tmp = a0
+                a0 = a1
+                a1 = a2
+                a2 = tmp
+        q0 = a0
+        q1 = a1
+        q2 = func_cut(a1, a2)
+        q3 = func_cut(a0, a2)
+        n_q = 4
+    wf = ti.cast(width, ti.f32)
+    hf = ti.cast(height, ti.f32)
+    s0 = func_project(q0, wf, hf)
+    s2 = func_project(q2, wf, hf)
+    func_emit(2 * i_t, s0, func_project(q1, wf, hf), s2, q0, q1, q2, True, width,
+              height, cull_backfaces, tri_screen, tri_bary, tri_flag, tri_bbox)
+    if n_q == 4:
+        func_emit(2 * i_t + 1, s0, s2, func_project(q3, wf, hf), q0, q2, q3, True,
+                  width, height, cull_backfaces, tri_screen, tri_bary, tri_flag,
+                  tri_bbox)

@@ -10,8 +10,9 @@ Passes of a frame: :mod:`.clip` (``kernel_transform``: vertices to clip space;
 ``kernel_clip``: near-plane clipping, culling, projection into the slot buffer), then here design
 A (``atomic``: :func:`kernel_raster_atomic`, :func:`kernel_raster_big`) or design B (``tiled``:
 :func:`kernel_bin_count`, :func:`kernel_bin_offsets`, :func:`kernel_bin_fill`,
-:func:`kernel_raster_tiles`), and :mod:`.shade` (``kernel_shade``), which also empties the
-visibility buffer for the next frame (:func:`kernel_clear` empties a new one).
+:func:`kernel_raster_tiles`), and :mod:`.shade` (``kernel_planes``: per drawn slot the
+screen-space planes of its attributes; ``kernel_shade`` or ``kernel_shade_words``), which also
+empties the visibility buffer for the next frame (:func:`kernel_clear` empties a new one).
 
 Clipped triangle buffer ("slots"): input triangle ``i_t`` owns slots ``2 i_t`` and ``2 i_t + 1``
 (near-plane clipping yields at most two triangles), so the buffer is deterministic and needs no
@@ -25,11 +26,15 @@ atomic counter. Per slot:
   triangle of slot ``s`` is ``s // 2``; an unclipped slot's corners are its vertices 0, 1, 2
   (back face) or 0, 2, 1 (front face, reordered for the positive area).
 - ``tri_flag[cap]`` i32: 0 empty (clipped away, culled, degenerate, off screen); else
-  ``face + 4 clipped`` with face 1 front, 2 back (shaded with the normal flipped).
+  ``face + 4 clipped`` with face 1 front, 2 back (shaded with the normal flipped). The atomic
+  pass empties the slots that covered no sample centre (nothing to shade), and
+  ``kernel_planes`` adds 8 to a flat slot (one normal, one colour: lit once per slot).
 - ``tri_bbox[cap, 4]`` i32: inclusive pixel range ``x0, y0, x1, y1`` of the covered centres.
 
-Attributes (world position, normal, colour) are read from the input vertex arrays only for the
-visible samples, in the shading pass (a visibility buffer, as in tina).
+Attributes (world position, normal, colour) are read from the input vertex arrays once per
+drawn slot, after the raster pass, into ``tri_plane[cap]`` (32-float vectors:
+``kernel_planes``); the shading pass evaluates them only for the visible samples (a visibility
+buffer, as in tina).
 
 Visibility buffer ``packed[H, W]`` i64: ``(float bits of depth) << 32 | slot``; the minimum wins,
 so the nearest triangle wins and equal depths go to the lowest slot in both designs. It holds
@@ -42,6 +47,7 @@ i32_1d = ti.types.ndarray(dtype=ti.i32, ndim=1)
 i32_2d = ti.types.ndarray(dtype=ti.i32, ndim=2)
 i64_2d = ti.types.ndarray(dtype=ti.i64, ndim=2)
 u8_3d = ti.types.ndarray(dtype=ti.u8, ndim=3)
+u32_2d = ti.types.ndarray(dtype=ti.u32, ndim=2)
 vec3f = ti.types.vector(3, ti.f32)
 
 
@@ -110,7 +116,9 @@ def func_raster_rect(tri_screen: ti.template(), tri_bbox: ti.template(), slot, r
 
     Edge functions run in exact float64 arithmetic, stepped incrementally along each row (the
     steps are exact too, so the values equal a direct evaluation and do not depend on where
-    the rect starts: both designs give identical coverage)."""
+    the rect starts: both designs give identical coverage). Returns 1 when some centre was
+    covered, else 0."""
+    hit = 0
     x0 = ti.max(tri_bbox[slot, 0], rx0)
     y0 = ti.max(tri_bbox[slot, 1], ry0)
     x1 = ti.min(tri_bbox[slot, 2], rx1)
@@ -135,33 +143,75 @@ def func_raster_rect(tri_screen: ti.template(), tri_bbox: ti.template(), slot, r
         step2 = func_x_step(ay, by)
         low = ti.cast(slot, ti.i64)
         px0 = ti.cast(x0, ti.f64) + 0.5
+        inside = False
+        if ti.static(not use_atomic):  # tile passes: a tile wholly inside a big triangle
+            inside = func_rect_inside(ax, ay, bx, by, cx, cy, x0, y0, x1, y1)
         for y in range(y0, y1 + 1):
             py = ti.cast(y, ti.f64) + 0.5
             e0 = func_edge64(bx, by, cx, cy, px0, py)
             e1 = func_edge64(cx, cy, ax, ay, px0, py)
             e2 = func_edge64(ax, ay, bx, by, px0, py)
-            xs = x0
-            xe = x1
-            if x1 - x0 >= 8:  # wide rows: skip the centres outside the row's span
-                xs, xe = func_span(e0, step0, x0, xs, xe)
-                xs, xe = func_span(e1, step1, x0, xs, xe)
-                xs, xe = func_span(e2, step2, x0, xs, xe)
-                e0 += (xs - x0) * step0  # exact: integer times a multiple of 1/16
-                e1 += (xs - x0) * step1
-                e2 += (xs - x0) * step2
-            for x in range(xs, xe + 1):
-                if (e0 > 0.0 or (e0 == 0.0 and tl0)) and (e1 > 0.0 or (e1 == 0.0 and tl1)) \
-                        and (e2 > 0.0 or (e2 == 0.0 and tl2)):
-                    z = ti.cast(e0 * az + e1 * bz + e2 * cz, ti.f32)
-                    if func_f(0.0) <= z and z <= func_f(1.0):
-                        key = (ti.cast(ti.bit_cast(z, ti.i32), ti.i64) << 32) | low
-                        if ti.static(use_atomic):
-                            ti.atomic_min(packed[y, x], key)
-                        elif key < packed[y, x]:
-                            packed[y, x] = key
-                e0 += step0
-                e1 += step1
-                e2 += step2
+            if inside:  # every centre covered: no edge tests (same depth arithmetic)
+                hit |= func_raster_row(e0, e1, e2, step0, step1, step2, az, bz, cz, tl0, tl1, tl2,
+                                low, y, x0, x1, packed, use_atomic, False)
+            else:
+                xs = x0
+                xe = x1
+                if x1 - x0 >= 8:  # wide rows: skip the centres outside the row's span
+                    xs, xe = func_span(e0, step0, x0, xs, xe)
+                    xs, xe = func_span(e1, step1, x0, xs, xe)
+                    xs, xe = func_span(e2, step2, x0, xs, xe)
+                    e0 += (xs - x0) * step0  # exact: integer times a multiple of 1/16
+                    e1 += (xs - x0) * step1
+                    e2 += (xs - x0) * step2
+                hit |= func_raster_row(e0, e1, e2, step0, step1, step2, az, bz, cz, tl0, tl1,
+                                       tl2, low, y, xs, xe, packed, use_atomic, True)
+    return hit
+
+
+@ti.func
+def func_rect_inside(ax, ay, bx, by, cx, cy, x0, y0, x1, y1) -> ti.i32:
+    """Whether every pixel centre of [x0, x1] x [y0, y1] is strictly inside the triangle (the
+    edge functions are affine: their minimum over the rect is at a corner; exact float64)."""
+    lx = ti.cast(x0, ti.f64) + 0.5
+    hx = ti.cast(x1, ti.f64) + 0.5
+    ly = ti.cast(y0, ti.f64) + 0.5
+    hy = ti.cast(y1, ti.f64) + 0.5
+    ok = True
+    for px, py in ti.static(((0, 0), (1, 0), (0, 1), (1, 1))):
+        qx = hx if ti.static(px) else lx
+        qy = hy if ti.static(py) else ly
+        ok = ok and func_edge64(bx, by, cx, cy, qx, qy) > 0.0 \
+            and func_edge64(cx, cy, ax, ay, qx, qy) > 0.0 \
+            and func_edge64(ax, ay, bx, by, qx, qy) > 0.0
+    return ok
+
+
+@ti.func
+def func_raster_row(e0, e1, e2, step0, step1, step2, az, bz, cz, tl0, tl1, tl2, low, y, xs, xe,
+                    packed: ti.template(), use_atomic: ti.template(), test: ti.template()):
+    """Depth-test the centres xs..xe of row y (edge values e* at xs, stepped exactly);
+    ``test`` false: all known to be inside. Returns 1 when some centre was covered (depth in
+    range), else 0."""
+    hit = 0
+    for x in range(xs, xe + 1):
+        covered = True
+        if ti.static(test):
+            covered = (e0 > 0.0 or (e0 == 0.0 and tl0)) and (e1 > 0.0 or (e1 == 0.0 and tl1)) \
+                and (e2 > 0.0 or (e2 == 0.0 and tl2))
+        if covered:
+            z = ti.cast(e0 * az + e1 * bz + e2 * cz, ti.f32)
+            if func_f(0.0) <= z and z <= func_f(1.0):
+                hit = 1
+                key = (ti.cast(ti.bit_cast(z, ti.i32), ti.i64) << 32) | low
+                if ti.static(use_atomic):
+                    ti.atomic_min(packed[y, x], key)
+                elif key < packed[y, x]:
+                    packed[y, x] = key
+        e0 += step0
+        e1 += step1
+        e2 += step2
+    return hit
 
 
 @ti.kernel
@@ -189,9 +239,9 @@ def kernel_raster_atomic(tri_screen: f32_2d, tri_flag: i32_1d, tri_bbox: i32_2d,
             if w * h > big_pixels:
                 k = ti.atomic_add(big_count[0], 1)
                 big_list[k] = slot
-            else:
-                func_raster_rect(tri_screen, tri_bbox, slot, 0, 0, packed.shape[1] - 1,
-                                 packed.shape[0] - 1, packed, True)
+            elif not func_raster_rect(tri_screen, tri_bbox, slot, 0, 0, packed.shape[1] - 1,
+                                      packed.shape[0] - 1, packed, True):
+                tri_flag[slot] = 0  # covered no centre: nothing to shade (kernel_planes)
 
 
 @ti.kernel

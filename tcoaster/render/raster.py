@@ -11,12 +11,14 @@ slot buffer (two slots per input triangle), rasterize into a packed depth+slot v
 (design ``"atomic"``, the default: one thread per triangle with ``atomic_min``, big triangles
 shared out by screen tiles; design ``"tiled"``: bin triangles into screen tiles, one thread per
 tile and no atomics), then
-shade and box-filter the supersamples into the image. Buffers are Taichi ndarrays sized by
+set up per-triangle attribute planes, shade and box-filter the supersamples into the image
+(written as 32-bit words when the width is a multiple of 4). Buffers are Taichi ndarrays sized by
 capacity and doubled when too small: new sizes reallocate, they never recompile.
 """
 from __future__ import annotations
 
 import math
+import sys
 from typing import Sequence
 
 import numpy as np
@@ -173,6 +175,7 @@ class Rasterizer:
         self._tri_flag = ti.ndarray(ti.i32, shape=(cap,))
         self._tri_bbox = ti.ndarray(ti.i32, shape=(cap, 4))
         self._big_list = ti.ndarray(ti.i32, shape=(cap,))
+        self._tri_plane = ti.Vector.ndarray(self._shade.PLANE_STRIDE, ti.f32, shape=(cap,))
         self._slot_cap = cap
 
     def _grow_bins(self, need: int) -> None:
@@ -311,8 +314,15 @@ class Rasterizer:
                                     self._big_count)
             kr.kernel_raster_big(self._tri_screen, self._tri_bbox, self._big_list,
                                  self._big_count, self.tile_size, self._packed)
-        self._shade.kernel_shade(self._packed, *mesh, self._tri_screen, self._tri_bary,
-                                 self._tri_flag, self.ssaa, *shading, out)
+        self._shade.kernel_planes(*mesh, self._tri_screen, self._tri_bary, self._tri_flag,
+                                  self._tri_bbox, n_slots, *shading[1:4], self._tri_plane)
+        if self.width % 4 == 0 and sys.byteorder == "little" and out.ctypes.data % 4 == 0:
+            words = out.reshape(self.height, 3 * self.width).view(np.uint32)
+            self._shade.kernel_shade_words(self._packed, self._tri_plane, self._tri_flag,
+                                           self.ssaa, *shading, words)
+        else:
+            self._shade.kernel_shade(self._packed, self._tri_plane, self._tri_flag, self.ssaa,
+                                     *shading, out)
         self.last_stats = {"slots": n_slots, "bins": int(n_bins)}
         return out
 
