@@ -8,6 +8,10 @@ Compilation is excluded (one warm-up launch first).
 
     python benchmarks/physics.py [--variants 1 1000 10000 100000] [--seconds 5]
                                  [--baseline-seconds 0.2] [--arch cpu]
+                                 [--initial-position M --initial-speed V]
+
+By default the trains start in the station (carried at its speed, then waiting);
+``--initial-position 105 --initial-speed 10`` times free running past the lift instead.
 """
 from __future__ import annotations
 
@@ -45,14 +49,18 @@ def main() -> None:
     ap.add_argument("--numpy-max", type=int, default=100000,
                     help="largest variant count run with NumPy")
     ap.add_argument("--arch", default="cpu")
+    ap.add_argument("--initial-position", type=float, default=None,
+                    help="m (default: the track's train position, in the station)")
+    ap.add_argument("--initial-speed", type=float, default=0.0, help="m/s (default 0)")
     args = ap.parse_args()
     arch = runtime.init(args.arch)
     table = build_table(read_track(resolve_track("default")), ds=0.05)
     train = Train.uniform(CARS)
-    params = SimParams()
+    params = SimParams(initial_position=args.initial_position, initial_speed=args.initial_speed)
     simulate(table, train, params, variants(2), duration=0.01)  # compile (or load the cache)
     print(f"# tcoaster physics benchmark: {platform.processor() or platform.machine()}, "
-          f"{os.cpu_count()} CPUs, arch={arch}, default track, {CARS} cars, dt=1 ms")
+          f"{os.cpu_count()} CPUs, arch={arch}, default track, {CARS} cars, dt=1 ms, "
+          f"start {'station' if args.initial_position is None else args.initial_position}")
     print(f"{'variants':>9} {'impl':>7} {'sim s':>6} {'wall s':>8} {'car-steps/s':>12}")
     rates: dict[tuple[int, str], float] = {}
     for n in args.variants:

@@ -2,7 +2,7 @@
 
 The model (``docs/physics.md``): a train of up to :data:`MAX_CARS` cars moves with one speed
 ``v`` (m/s) along the track; ``s`` (m, unwrapped) is the first car's front point. Cars sit on the
-track by the chord method through a precomputed back-offset table; car ``c``'s mass point is its
+track by the chord method through a precomputed per-train chain table; car ``c``'s mass point is its
 midpoint ``sigma_c(s)``, and every per-car force enters multiplied by ``d sigma_c / d s`` (virtual
 work) so that the equations of motion conserve ``E = M v^2 / 2 + sum_c m_c g y(sigma_c)`` exactly.
 
@@ -12,7 +12,8 @@ Array layouts (all float64 unless marked int32; ``K`` tracks, ``S`` samples, ``V
 * ``sc[K, S, NSC]``: per-sample scalars, indices ``SC_*`` (all layouts and codes in
   :mod:`tcoaster.kernels.train`);
 * ``samp_seg[K, S]`` int32: segment of each sample;
-* ``back[K, n_lengths, S]``: chord back offset (m) of a car whose front is at the sample;
+* ``chain[K, S, n_cars]``: arc distance (m) from the train's front at the sample to each car's
+  back point (:func:`tcoaster.physics_prep.train_back_table`);
 * ``tk[K, 6]``: ``ds, length, closed (0/1), n_samples, 1 / ds, 1 / length``;
 * ``seg_start[K, G + 1]``, ``seg_beh[K, G]`` int32, ``seg_par[K, G, 4]``, ``run_end[K, G]``
   (distance from the track start to the end of the station run holding the segment, m),
@@ -43,8 +44,11 @@ def kernel_simulate(geo: f64_3d, sc: f64_3d, samp_seg: i32_2d, chain: f64_3d, tk
     start and written back at the end, so consecutive launches continue the same run.
     ``every > 0`` writes a trace row every ``every`` steps into ``trace[i_v, row - row0]``.
     One pass over the cars per step in the common case: the forces and analytic g-forces at
-    the new state are evaluated together and reused as the next step's initial forces; a
-    second pass runs only when a behaviour changed the speed, the position or the phase.
+    the new state are evaluated together and reused as the next step's initial forces. The
+    pass runs at the predicted constrained speed (the last lift speed, the station carry), so
+    lifts and station carries need one pass too; a second pass runs only when the prediction
+    missed or a behaviour changed the position or the phase (same bits either way). The energy
+    is evaluated only for trace rows and the final state.
     """
     for i_v in range(vtrack.shape[0]):
         k = vtrack[i_v]
@@ -85,6 +89,14 @@ def kernel_simulate(geo: f64_3d, sc: f64_3d, samp_seg: i32_2d, chain: f64_3d, tk
         evc = vec18(0.0)
         have_evc = 0
         lift_prev = -1.0
+        gw = vec18(0.0)  # g-forces of a train waiting at s_gw (reused while it waits there)
+        gw_ok = 0
+        s_gw = 0.0
+        # the energy is evaluated lazily at (s_e, v_e), the state after the last step that
+        # updated it (every step but one that ran off the end)
+        e_dirty = 0
+        s_e = s
+        v_e = v
         for _ in range(n_steps):
             if done == 0 and steps < n_total:
                 v_old = v
@@ -225,9 +237,18 @@ def kernel_simulate(geo: f64_3d, sc: f64_3d, samp_seg: i32_2d, chain: f64_3d, tk
                     a_nrun += 1.0
                 if event != END_RAN_OFF:
                     if need_g == 1 and not diff:
-                        gf = func_eval(s, v, phase, a_t, i_v, k, sc, samp_seg, chain, tk,
-                                       seg_start, seg_beh, seg_par, n_seg, car, vncar, vpar,
-                                       vmass, cfg, True)
+                        if phase == PH_WAITING and gw_ok == 1 and s == s_gw and v == 0.0 \
+                                and a_t == 0.0:
+                            gf = gw  # waiting in place: the same arguments, the same values
+                        else:
+                            gf = func_eval(s, v, phase, a_t, i_v, k, sc, samp_seg, chain, tk,
+                                           seg_start, seg_beh, seg_par, n_seg, car, vncar,
+                                           vpar, vmass, cfg, True)
+                            gw_ok = 0
+                            if phase == PH_WAITING and v == 0.0 and a_t == 0.0:
+                                gw = gf
+                                gw_ok = 1
+                                s_gw = s
                         if phase != PH_WAITING:
                             evc = gf
                             have_evc = 1
@@ -246,7 +267,9 @@ def kernel_simulate(geo: f64_3d, sc: f64_3d, samp_seg: i32_2d, chain: f64_3d, tk
                         gv0 = gf[14]
                         gl0 = gf[15]
                         glo0 = gf[16]
-                    energy = gf[13]
+                    s_e = s
+                    v_e = v
+                    e_dirty = 1
                 if event != END_NONE:
                     if endst == END_NONE:
                         endst = event
@@ -277,10 +300,16 @@ def kernel_simulate(geo: f64_3d, sc: f64_3d, samp_seg: i32_2d, chain: f64_3d, tk
                         trace[i_v, row, TR_GV] = gv0
                         trace[i_v, row, TR_GL] = gl0
                         trace[i_v, row, TR_GLONG] = glo0
+                        if e_dirty == 1:
+                            energy = func_energy(s_e, v_e, i_v, k, sc, chain, tk, car, vncar,
+                                                 vpar, vmass)
+                            e_dirty = 0
                         trace[i_v, row, TR_E] = energy
                         trace[i_v, row, TR_SEG] = g_f
                         trace[i_v, row, TR_BEH] = seg_beh[k, g_f]
                         trace[i_v, row, TR_STATE] = code
+        if e_dirty == 1:
+            energy = func_energy(s_e, v_e, i_v, k, sc, chain, tk, car, vncar, vpar, vmass)
         state[i_v, ST_S] = s
         state[i_v, ST_V] = v
         state[i_v, ST_T] = steps * dt

@@ -143,6 +143,7 @@ def func_eval(s: ti.f64, v: ti.f64, phase: ti.i32, a_t: ti.f64, i_v: ti.i32, k: 
     boosts), ``F_resist`` (N, >= 0) opposes the motion at speed ``v`` (rolling, brakes, drag),
     ``F_static`` (N) is the rolling resistance that can hold the train at rest,
     ``lift_vmin`` (m/s) the largest lift speed over cars on lifts (-1: none). Entries 8..17
+    (entry 13, the energy, is 0 here: :func:`func_energy` computes it when needed)
     are :func:`func_gforces`' values for tangential acceleration ``a_t`` (analytic:
     ``f = a_t t + v^2 (kappa + h u'') + a_t h u' - g_vec`` projected on (u, b, t)).
     """
@@ -207,7 +208,6 @@ def func_eval(s: ti.f64, v: ti.f64, phase: ti.i32, a_t: ti.f64, i_v: ti.i32, k: 
             roll0 = roll
             nu = nu0
             nb = nb0
-        n_abs = ti.sqrt(nu * nu + nb * nb)
         fg = -m * gravity * dy
         fd_c = fg
         fr_c = roll
@@ -217,14 +217,14 @@ def func_eval(s: ti.f64, v: ti.f64, phase: ti.i32, a_t: ti.f64, i_v: ti.i32, k: 
             fd_c += seg_par[k, g, 3] * vpar[i_v, VP_BOOST]
         elif beh == B_BRAKE:
             if ti.abs(v) > seg_par[k, g, 1]:
-                fr_c += seg_par[k, g, 0] * vpar[i_v, VP_BRAKE] * n_abs
+                fr_c += seg_par[k, g, 0] * vpar[i_v, VP_BRAKE] * ti.sqrt(nu * nu + nb * nb)
         elif beh == B_LIFT:
             lift_vmin = ti.max(lift_vmin, seg_par[k, g, 2] * vpar[i_v, VP_LIFT])
         elif beh == B_STATION or beh == B_SHUTTLE:
             n_station += 1.0
             vmin_st = seg_par[k, g, 2] * vpar[i_v, VP_LIFT]
             if phase == PH_ARRIVING and v > vmin_st:
-                fr_c += seg_par[k, g, 0] * vpar[i_v, VP_BRAKE] * n_abs
+                fr_c += seg_par[k, g, 0] * vpar[i_v, VP_BRAKE] * ti.sqrt(nu * nu + nb * nb)
             if phase == PH_DEPARTING:
                 if beh == B_SHUTTLE:
                     fd_c += seg_par[k, g, 3] * vpar[i_v, VP_BOOST]
@@ -235,9 +235,6 @@ def func_eval(s: ti.f64, v: ti.f64, phase: ti.i32, a_t: ti.f64, i_v: ti.i32, k: 
         f_res += fr_c * sigp
         f_stat += roll0 * sigp
         if ti.static(with_g):
-            y = func_hermite(sc[k, i, SC_Y], sc[k, i, SC_TY], sc[k, i + 1, SC_Y],
-                             sc[k, i + 1, SC_TY], w, ds)
-            energy += m * (0.5 * v * v + gravity * y)
             ty = func_lerp(sc, k, i, w, SC_TY)
             v2 = v * v
             gv = (v2 * (ku + h * func_lerp(sc, k, i, w, SC_DDUU)) + gravity * uy) * inv_g
@@ -260,6 +257,37 @@ def func_eval(s: ti.f64, v: ti.f64, phase: ti.i32, a_t: ti.f64, i_v: ti.i32, k: 
     f_res += 0.5 * cfg[CFG_RHO] * vpar[i_v, VP_CDA] * v * v
     return vec18(f_drive, f_res, f_stat, lift_vmin, n_station, b, total_m, f_grav, gv_max,
                  gv_min, gl_max, glo_max, neg, energy, gv0, gl0, glo0, 1.0)
+
+
+@ti.func
+def func_energy(s: ti.f64, v: ti.f64, i_v: ti.i32, k: ti.i32, sc: ti.template(),
+                chain: ti.template(), tk: ti.template(), car: ti.template(),
+                vncar: ti.template(), vpar: ti.template(), vmass: ti.template()) -> ti.f64:
+    """The train's mechanical energy ``sum_c m_c (v^2 / 2 + g y(sigma_c))`` (J) at ``(s, v)``.
+
+    Only the trace and the final state report it, so the kernel evaluates it lazily (at trace
+    rows and at the end of a launch) instead of on every step.
+    """
+    ds = tk[k, 0]
+    inv_ds = tk[k, 4]
+    length = tk[k, 1]
+    closed = tk[k, 2]
+    gravity = vpar[i_v, VP_G]
+    s0 = func_wrap(s, length, tk[k, 5], closed)
+    i0 = func_interval(s0, inv_ds, tk[k, 3])
+    w0 = (s0 - i0 * ds) * inv_ds
+    energy = 0.0
+    f = s
+    for c in range(vncar[i_v]):
+        b = func_car_back(chain, k, c, s, i0, w0, inv_ds)[0]
+        sw = func_wrap(0.5 * (f + b), length, tk[k, 5], closed)
+        i = func_interval(sw, inv_ds, tk[k, 3])
+        w = (sw - i * ds) * inv_ds
+        y = func_hermite(sc[k, i, SC_Y], sc[k, i, SC_TY], sc[k, i + 1, SC_Y],
+                         sc[k, i + 1, SC_TY], w, ds)
+        energy += vmass[i_v, c] * (0.5 * v * v + gravity * y)
+        f = b - car[c, 1]
+    return energy
 
 
 @ti.func
@@ -315,7 +343,6 @@ def func_gforces_difference(s: ti.f64, v: ti.f64, i_v: ti.i32, k: ti.i32, geo: t
     if gvalid < 2:
         valid = 0.0
     f = s
-    fp = 1.0
     s0 = func_wrap(s, length, tk[k, 5], closed)
     i0 = func_interval(s0, tk[k, 4], n)
     w0 = (s0 - i0 * ds) * tk[k, 4]
@@ -389,5 +416,4 @@ def func_gforces_difference(s: ti.f64, v: ti.f64, i_v: ti.i32, k: ti.i32, geo: t
             gl0 = glt
             glo0 = glot
         f = b - car[c, 1]
-        fp = bb[1]
     return vec10(gv_max, gv_min, gl_max, glo_max, neg, energy, gv0, gl0, glo0, valid)

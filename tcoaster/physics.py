@@ -388,7 +388,7 @@ def config_array(params: SimParams) -> np.ndarray:
 def initial_state(prep: dict, var: dict) -> tuple[np.ndarray, np.ndarray]:
     """``state[V, 20]`` and ``acc[V, 10]`` at t = 0 (a front car in a station: arriving)."""
     from .kernels import physics as kp
-    from .physics_prep import STATION_IDS, segment_at
+    from .physics_prep import STATION_IDS
 
     n = var["vpar"].shape[0]
     state = np.zeros((n, kp.NST))
@@ -396,17 +396,19 @@ def initial_state(prep: dict, var: dict) -> tuple[np.ndarray, np.ndarray]:
     state[:, kp.ST_S] = s0
     state[:, kp.ST_SSTART] = s0
     state[:, kp.ST_V] = var["vpar"][:, kp.VP_V0]
-    for i in range(n):
-        k = int(var["vtrack"][i])
+    vtrack = var["vtrack"].astype(np.int64)
+    for k in np.unique(vtrack):  # vectorized per track (100k variants in milliseconds)
+        idx = np.nonzero(vtrack == k)[0]
         length, closed = prep["tk"][k, 1], prep["tk"][k, 2] > 0.5
-        if not closed and s0[i] > length:
-            continue
-        g = segment_at(prep, k, float(s0[i]))
-        if prep["seg_beh"][k, g] in STATION_IDS:
-            sw = s0[i] - length * np.floor(s0[i] / length) if closed else s0[i]
-            state[i, kp.ST_PHASE] = kp.PH_ARRIVING
-            state[i, kp.ST_STSEG] = g
-            state[i, kp.ST_TARGET] = s0[i] + prep["run_end"][k, g] - sw
+        s_k = s0[idx]
+        sw = s_k - length * np.floor(s_k / length) if closed else s_k
+        ng = int(prep["n_seg"][k])
+        g = np.clip(np.searchsorted(prep["seg_start"][k, 1:ng], sw, side="right"), 0, ng - 1)
+        at = np.isin(prep["seg_beh"][k, g], STATION_IDS) & (closed | (s_k <= length))
+        i = idx[at]
+        state[i, kp.ST_PHASE] = kp.PH_ARRIVING
+        state[i, kp.ST_STSEG] = g[at]
+        state[i, kp.ST_TARGET] = s_k[at] + prep["run_end"][k, g[at]] - sw[at]
     acc = np.zeros((n, kp.NACC))
     acc[:, kp.AC_VMIN] = np.inf
     acc[:, kp.AC_GVMAX] = -np.inf

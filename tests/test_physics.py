@@ -103,12 +103,14 @@ def test_loop_g_at_the_heartline():
     assert res.min_g_vert[0] == pytest.approx(v_top2 * scale - 1, rel=5e-3)
 
 
-def heartline_roll_closed_form(length: float, h: float, v0: float) -> dict:
+def heartline_roll_closed_form(length: float, h: float, v0: float, x0: float = 0.0,
+                               x1: float | None = None) -> dict:
     """A frictionless rider on :func:`tcoaster.elements.heartline_roll`'s design curve.
 
     The heart moves on the straight level heartline, so its specific force is
     ``(a_x, g, 0)`` with ``a_x`` from the track speed ``v^2 = v0^2 - 2 g y_track`` and the
-    heart's speed ``v dx/ds``; projected on the design frame. Returns the summary extrema.
+    heart's speed ``v dx/ds``; projected on the design frame. Returns the summary extrema over
+    the stretch ``x0 <= x <= x1``.
     """
     from tcoaster.elements_fit import ease
 
@@ -125,6 +127,8 @@ def heartline_roll_closed_form(length: float, h: float, v0: float) -> dict:
     f = np.stack([a_x, np.full_like(x, G), 0 * x], 1)
     vert, lat, lon = ((f * e).sum(1) / G for e in (u, b, t))
     dtime = q / np.sqrt(v2) * np.gradient(x)
+    on = (x >= x0) & (x <= (length if x1 is None else x1))
+    vert, lat, lon, dtime = vert[on], lat[on], lon[on], dtime[on]
     return {"min_g_vert": vert.min(), "max_g_vert": vert.max(),
             "max_abs_g_lat": np.abs(lat).max(), "max_abs_g_long": np.abs(lon).max(),
             "airtime_s": dtime[vert < 0].sum()}
@@ -138,20 +142,30 @@ def test_heartline_roll_g_at_the_heartline(length, v0):
     Tolerances: the fitted track rolls linearly per segment, and each roll-rate jump is a true
     lateral impulse at the heartline that the tables spread over FRAME_SMOOTHING_M (1 m);
     that and the fit's fine-scale roll error cost up to ~0.15 g on the 15 m roll at 25 m/s.
+    The car rides from 1.5 m after the start to ~1.5 m before the end: the fit's first and last
+    pieces (>= 0.25 m) bend the centreline itself (a curvature jump of up to 0.09/m where they
+    meet the next piece, ~6 g lateral at the track at 25 m/s), which is geometry, not heartline.
     """
     from tcoaster import elements
 
-    h = 1.1
+    h, start, car = 1.1, 1.5, one_car(0.1)
     table = build_table(elements.heartline_roll(length=length, height=h), ds=0.05)
-    params = SimParams(**FRICTIONLESS, initial_speed=v0, initial_position=0.1, heartline=h)
-    res = simulate(table, one_car(0.1), params, duration=1.3 * length / v0)
-    assert res.end_state_names() == ["ran_off_end"]
-    cf = heartline_roll_closed_form(length, h, v0)
-    centre = simulate(table, one_car(0.1), dataclasses.replace(params, heartline=0.0),
-                      duration=1.3 * length / v0)
+    duration = (float(table.length[0]) - 2 * start) / v0
+    params = SimParams(**FRICTIONLESS, initial_speed=v0, initial_position=start, heartline=h)
+    res = simulate(table, car, params, duration=duration)
+    assert res.end_state_names() == ["timeout"]
+    centre = simulate(table, car, dataclasses.replace(params, heartline=0.0), duration=duration)
     assert centre.max_g_vert[0] > 4.0  # the track centre circles the heartline
+
+    def x_at(s_mid):
+        return float(np.interp(s_mid, np.arange(int(table.n_samples[0])) * float(table.ds[0]),
+                               table.position[0, :int(table.n_samples[0]), 0]))
+
+    cf = heartline_roll_closed_form(length, h, v0, x_at(start - 0.05),
+                                    x_at(res.final_position_m[0] - 0.05))
+    assert cf["min_g_vert"] < -0.999
     assert res.min_g_vert[0] == pytest.approx(-1.0, abs=0.03)
-    assert 0.99 < res.max_g_vert[0] < 1.15
+    assert 0.9 < res.max_g_vert[0] < 1.15
     assert res.airtime_s[0] == pytest.approx(cf["airtime_s"], rel=0.05)
     assert res.max_abs_g_lat[0] == pytest.approx(cf["max_abs_g_lat"], rel=0.05)
     assert res.max_abs_g_long[0] == pytest.approx(cf["max_abs_g_long"], rel=0.05)
