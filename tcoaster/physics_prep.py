@@ -1,9 +1,10 @@
 """Tables the physics kernels read, prepared once per run from a :class:`TrackTable` (NumPy).
 
 Everything here is geometry that does not depend on the variants: per-sample scalar
-projections of the frame, frame derivatives for the heartline, the chord-method back offsets
-of each car length, station runs, and the packed per-track numbers. Both the Taichi kernel and
-the NumPy reference (:mod:`tcoaster.physics_numpy`) read exactly these arrays.
+projections of the frame, frame derivatives for the heartline (:func:`heartline_terms`), the
+chord-method back offsets of each car length and the train's chain of them
+(:func:`train_back_table`), station runs, and the packed per-track numbers. Both the Taichi
+kernel and the NumPy reference (:mod:`tcoaster.physics_numpy`) read exactly these arrays.
 """
 from __future__ import annotations
 
