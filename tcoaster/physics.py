@@ -324,6 +324,18 @@ def variant_arrays(table: TrackTable, train: Train, params: SimParams,
     vpar[:, kp.VP_S0] = col("initial_position", default_s0)
     _check(bool((vpar[:, kp.VP_S0] >= 0).all()), "--initial-position: expected >= 0")
     ncar_i = ncar.astype(np.int32)
+    # On an open track the whole train must start on it: front <= length, back >= 0 (the
+    # chord-placed train spans at least its cars' lengths plus gaps in arc length).
+    reach = np.cumsum([c.length + c.gap for c in train.cars]) - [c.gap for c in train.cars]
+    span = reach[ncar_i - 1]
+    s0, length = vpar[:, kp.VP_S0], table.length[tidx]
+    is_open = ~table.closed[tidx]
+    past = is_open & (s0 > length)
+    _check(not past.any(), f"--initial-position: expected at most the open track's length "
+           f"{length[past][0]:.3f} m, found {s0[past][0]:.3f} m" if past.any() else "")
+    short = is_open & (s0 < span)
+    _check(not short.any(), f"--initial-position: the train needs {span[short][0]:.3f} m of "
+           f"open track behind its front, found {s0[short][0]:.3f} m" if short.any() else "")
     for i in range(MAX_CARS):
         mass[ncar_i <= i, i] = 0.0
     vpar[:, kp.VP_MASS] = mass.sum(axis=1)

@@ -462,7 +462,7 @@ def test_no_recompilation_when_counts_or_values_change():
     simulate(tab, Train.uniform(7, mass=400.0), SimParams(integrator="rk4",
                                                           friction_model="thesis",
                                                           g_method="difference", dt=0.002),
-             Variants(initial_position=[13.0, 20.0]), duration=0.5, trace=True)
+             Variants(initial_position=[16.0, 20.0]), duration=0.5, trace=True)
     simulate(read_track(resolve_track("default")), Train.uniform(2), SimParams(),
              Variants(car_mass=np.linspace(400, 800, 50)), duration=0.3)
     assert len(kernel._primal.compiled_kernels) == count
@@ -513,3 +513,17 @@ def test_bad_variants_raise_option_error():
         with pytest.raises(OptionError):
             simulate(polyline([(0, 1, 0), (50, 1, 0)]), Train(), SimParams(), var,
                      duration=0.01)
+
+
+@pytest.mark.parametrize("position, needle", [
+    (150.0, "at most the open track's length 100.000 m"),
+    (5.0, "needs 11.200 m of open track behind its front"),
+])
+def test_train_must_start_on_an_open_track(position, needle):
+    from conftest import straight
+
+    track = straight(100.0)
+    with pytest.raises(OptionError, match=needle):
+        simulate(track, Train(), SimParams(initial_position=position, duration=1.0))
+    ok = simulate(track, Train(), SimParams(initial_position=11.2, duration=1.0)).summary(0)
+    assert ok["end_state"] in ("stalled", "timeout")  # on the track, at rest on the level
