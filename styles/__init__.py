@@ -8,10 +8,11 @@ generators in :mod:`tcoaster.styles.shapes`. The loader sits in this package rat
 """
 from .loader import (CarModel, DrawGeometry, LodLevel, RailProfile, SleeperMesh,
                      SleeperPlacement, Style, StyleError, SupportStyle, load_style, parse_style,
-                     resolve_style)
+                     resolve_style, style_for_track)
 from .shapes import beam_mesh, box_mesh, circle_profile, read_obj_mesh, transform_car
 
 __all__ = ["CarModel", "DrawGeometry", "LodLevel", "RailProfile", "SleeperMesh",
            "SleeperPlacement", "Style", "StyleError", "SupportStyle", "beam_mesh", "box_mesh",
            "circle_profile", "load_style", "parse_style", "read_obj_mesh", "resolve_style",
+           "style_for_track",
            "transform_car"]

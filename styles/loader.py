@@ -559,3 +559,25 @@ def resolve_style(arg: str | os.PathLike) -> Style:
         return load_style(styles[name])
     raise OptionError(f"--style: no such file or bundled style {str(arg)!r} "
                       f"(bundled: {', '.join(sorted(styles)) or 'none'})")
+
+
+def style_for_track(track, style=None) -> Style:
+    """The style to draw ``track`` with: ``style`` (a Style, name or path) when given, else the
+    track's own style; a track naming a style that is not bundled falls back to ``default``
+    with one warning line on stderr (its file still loads and renders)."""
+    import sys
+
+    from ..resources import bundled_styles
+
+    if isinstance(style, Style):
+        return style
+    if style:
+        return resolve_style(style)
+    try:
+        return resolve_style(track.style)
+    except OptionError:
+        if track.style in bundled_styles():
+            raise
+        print(f"tcoaster: warning: the track's style {track.style!r} is not bundled; "
+              "using 'default'", file=sys.stderr)
+        return resolve_style("default")

@@ -28,21 +28,9 @@ def _init(args) -> None:
 
 
 def _style_for(args, track):
-    import sys
+    from .styles import style_for_track
 
-    from .resources import bundled_styles
-    from .styles import resolve_style
-
-    if args.style:
-        return resolve_style(args.style)
-    try:
-        return resolve_style(track.style)
-    except OptionError:
-        if track.style in bundled_styles():
-            raise
-        print(f"tcoaster: warning: the track's style {track.style!r} is not bundled; "
-              "using 'default'", file=sys.stderr)
-        return resolve_style("default")
+    return style_for_track(track, args.style)
 
 
 def _build(args, with_table: bool = False):

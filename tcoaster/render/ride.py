@@ -114,21 +114,9 @@ def _load_track(track):
 
 
 def _style(style, track):
-    from ..resources import bundled_styles
-    from ..styles import Style, resolve_style
+    from ..styles import style_for_track
 
-    if isinstance(style, Style):
-        return style
-    if style:
-        return resolve_style(style)
-    try:
-        return resolve_style(track.style)
-    except OptionError:
-        if track.style in bundled_styles():
-            raise
-        print(f"tcoaster: warning: the track's style {track.style!r} is not bundled; "
-              "using 'default'", file=sys.stderr)
-        return resolve_style("default")
+    return style_for_track(track, style)
 
 
 def _check_number(value, name: str, *, positive=False, integer=False):
