@@ -6,12 +6,8 @@ global segments ``seg_offset[i_k] .. seg_offset[i_k + 1] - 1``.
 import taichi as ti
 
 from .bezier import func_control, func_d1, func_d2, func_gl_length, func_position, vec3
+from .types import f64_1d, f64_2d, f64_3d, i32_1d, i32_2d
 
-f64_1d = ti.types.ndarray(dtype=ti.f64, ndim=1)
-f64_2d = ti.types.ndarray(dtype=ti.f64, ndim=2)
-f64_3d = ti.types.ndarray(dtype=ti.f64, ndim=3)
-i32_1d = ti.types.ndarray(dtype=ti.i32, ndim=1)
-i32_2d = ti.types.ndarray(dtype=ti.i32, ndim=2)
 
 
 @ti.kernel

@@ -4,7 +4,8 @@ Writes the clipped-triangle slot buffer described in :mod:`tcoaster.kernels.rast
 """
 import taichi as ti
 
-from .raster import f32_2d, i32_1d, i32_2d, func_edge64, func_f
+from .raster import func_edge64, func_f
+from .types import f32_2d, i32_1d, i32_2d
 
 @ti.func
 def func_load_vertex(clip_pos: ti.template(), vi, k: ti.template()):

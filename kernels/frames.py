@@ -6,12 +6,8 @@ Positive roll turns u about t by the right-hand rule (clockwise seen from behind
 import taichi as ti
 
 from .bezier import vec3
+from .types import f64_1d, f64_2d, f64_3d, i32_1d, i32_2d
 
-f64_1d = ti.types.ndarray(dtype=ti.f64, ndim=1)
-f64_2d = ti.types.ndarray(dtype=ti.f64, ndim=2)
-f64_3d = ti.types.ndarray(dtype=ti.f64, ndim=3)
-i32_1d = ti.types.ndarray(dtype=ti.i32, ndim=1)
-i32_2d = ti.types.ndarray(dtype=ti.i32, ndim=2)
 
 METHOD_DOUBLE_REFLECTION = 0
 METHOD_PROJECTION = 1

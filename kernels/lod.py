@@ -6,10 +6,8 @@ sleepers and supports per instance.
 """
 import taichi as ti
 
-f64_1d = ti.types.ndarray(dtype=ti.f64, ndim=1)
-f64_2d = ti.types.ndarray(dtype=ti.f64, ndim=2)
-i32_1d = ti.types.ndarray(dtype=ti.i32, ndim=1)
-i32_2d = ti.types.ndarray(dtype=ti.i32, ndim=2)
+from .types import f64_1d, f64_2d, i32_1d, i32_2d
+
 
 
 @ti.func

@@ -20,12 +20,8 @@ import taichi as ti
 
 from .arclength import func_solve_t
 from .bezier import func_control, func_d1, func_gl_length, func_position, vec3
+from .types import f32_2d, f64_1d, f64_2d, f64_3d, i32_1d
 
-f64_1d = ti.types.ndarray(dtype=ti.f64, ndim=1)
-f64_2d = ti.types.ndarray(dtype=ti.f64, ndim=2)
-f64_3d = ti.types.ndarray(dtype=ti.f64, ndim=3)
-i32_1d = ti.types.ndarray(dtype=ti.i32, ndim=1)
-f32_2d = ti.types.ndarray(dtype=ti.f32, ndim=2)
 
 
 @ti.func

@@ -42,12 +42,8 @@ so the nearest triangle wins and equal depths go to the lowest slot in both desi
 """
 import taichi as ti
 
-f32_2d = ti.types.ndarray(dtype=ti.f32, ndim=2)
-i32_1d = ti.types.ndarray(dtype=ti.i32, ndim=1)
-i32_2d = ti.types.ndarray(dtype=ti.i32, ndim=2)
-i64_2d = ti.types.ndarray(dtype=ti.i64, ndim=2)
-u8_3d = ti.types.ndarray(dtype=ti.u8, ndim=3)
-u32_2d = ti.types.ndarray(dtype=ti.u32, ndim=2)
+from .types import f32_2d, i32_1d, i32_2d, i64_2d
+
 vec3f = ti.types.vector(3, ti.f32)
 
 

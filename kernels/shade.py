@@ -4,7 +4,8 @@ Reads the visibility buffer and slot buffer described in :mod:`tcoaster.kernels.
 """
 import taichi as ti
 
-from .raster import f32_2d, i32_1d, i32_2d, i64_2d, u8_3d, u32_2d, vec3f, func_empty, func_f
+from .raster import func_empty, func_f, vec3f
+from .types import f32_2d, i32_1d, i32_2d, i64_2d, u8_3d, u32_2d
 
 @ti.func
 def func_sky(px, py, ray0, ray_dx, ray_dy, sky_zenith, sky_horizon):

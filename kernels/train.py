@@ -6,15 +6,12 @@ live here too (``SC_*``, ``VP_*``, ``CFG_*``, ``ST_*``, ``AC_*``, ``TR_*``, ``B_
 """
 import taichi as ti
 
+from .types import f64_1d, f64_2d, f64_3d, i32_1d, i32_2d
+
 vec3 = ti.types.vector(3, ti.f64)
 vec8 = ti.types.vector(8, ti.f64)
 vec10 = ti.types.vector(10, ti.f64)
 vec18 = ti.types.vector(18, ti.f64)
-f64_1d = ti.types.ndarray(dtype=ti.f64, ndim=1)
-f64_2d = ti.types.ndarray(dtype=ti.f64, ndim=2)
-f64_3d = ti.types.ndarray(dtype=ti.f64, ndim=3)
-i32_1d = ti.types.ndarray(dtype=ti.i32, ndim=1)
-i32_2d = ti.types.ndarray(dtype=ti.i32, ndim=2)
 
 MAX_CARS = 16
 # per-sample scalars

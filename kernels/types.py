@@ -1,0 +1,12 @@
+"""Typed ndarray argument annotations shared by the kernels (``DTYPE_NDIMd``)."""
+import taichi as ti
+
+f32_2d = ti.types.ndarray(dtype=ti.f32, ndim=2)
+f64_1d = ti.types.ndarray(dtype=ti.f64, ndim=1)
+f64_2d = ti.types.ndarray(dtype=ti.f64, ndim=2)
+f64_3d = ti.types.ndarray(dtype=ti.f64, ndim=3)
+i32_1d = ti.types.ndarray(dtype=ti.i32, ndim=1)
+i32_2d = ti.types.ndarray(dtype=ti.i32, ndim=2)
+i64_2d = ti.types.ndarray(dtype=ti.i64, ndim=2)
+u32_2d = ti.types.ndarray(dtype=ti.u32, ndim=2)
+u8_3d = ti.types.ndarray(dtype=ti.u8, ndim=3)
