@@ -100,6 +100,21 @@ def func_solve_t(ctrl: ti.template(), arc: ti.template(), i_g: ti.i32, n_interva
     return t
 
 
+@ti.func
+def func_find_segment(seg_start: ti.template(), lo: ti.i32, hi: ti.i32, s: ti.f64) -> ti.i32:
+    """Largest index ``i`` in ``[lo, hi)`` with ``seg_start[i] <= s`` (binary search; ``lo`` when
+    ``s`` lies before every start)."""
+    a = lo
+    b = hi  # seg_start[a] <= s < seg_start[b] after the search
+    while b - a > 1:
+        mid = (a + b) // 2
+        if seg_start[mid] <= s:
+            a = mid
+        else:
+            b = mid
+    return a
+
+
 @ti.kernel
 def kernel_sample(ctrl: f64_3d, arc: f64_2d, n_intervals: ti.i32, seg_offset: i32_1d,
                   seg_start: f64_1d, n_samples: i32_1d, ds: f64_1d, length: f64_1d,
@@ -123,15 +138,7 @@ def kernel_sample(ctrl: f64_3d, arc: f64_2d, n_intervals: ti.i32, seg_offset: i3
             s = i_s * ds[i_k]
             if i_s == n_samples[i_k] - 1:
                 s = length[i_k]
-            lo = seg_offset[i_k]
-            hi = seg_offset[i_k + 1]  # seg_start[lo] <= s < seg_start[hi] after the search
-            while hi - lo > 1:
-                mid = (lo + hi) // 2
-                if seg_start[mid] <= s:
-                    lo = mid
-                else:
-                    hi = mid
-            i_g = lo
+            i_g = func_find_segment(seg_start, seg_offset[i_k], seg_offset[i_k + 1], s)
             seg_len = arc[i_g, n_intervals]
             s_local = ti.min(ti.max(s - seg_start[i_g], 0.0), seg_len)
             t = func_solve_t(ctrl, arc, i_g, n_intervals, s_local)

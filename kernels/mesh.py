@@ -18,7 +18,7 @@ Conventions
 """
 import taichi as ti
 
-from .arclength import func_solve_t
+from .arclength import func_find_segment, func_solve_t
 from .bezier import func_control, func_d1, func_gl_length, func_position, vec3
 from .types import f32_2d, f64_1d, f64_2d, f64_3d, i32_1d
 
@@ -107,15 +107,7 @@ def kernel_frames_at_s(ctrl: f64_3d, arc: f64_2d, n_intervals: ti.i32, seg_start
     n_seg = seg_start.shape[0] - 1
     for i_p in range(point_s.shape[0]):
         s = ti.min(ti.max(point_s[i_p], 0.0), seg_start[n_seg])
-        lo = 0
-        hi = n_seg  # seg_start[lo] <= s < seg_start[hi]
-        while hi - lo > 1:
-            mid = (lo + hi) // 2
-            if seg_start[mid] <= s:
-                lo = mid
-            else:
-                hi = mid
-        i_g = lo
+        i_g = func_find_segment(seg_start, 0, n_seg, s)
         s_local = ti.min(ti.max(s - seg_start[i_g], 0.0), arc[i_g, n_intervals])
         t = func_solve_t(ctrl, arc, i_g, n_intervals, s_local)
         x, tan, up, bi = func_frame(ctrl, i_g, t, s, table_up, table_tangent, n_samples, ds)
