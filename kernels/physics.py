@@ -32,7 +32,7 @@ from .train import *  # noqa: F401,F403
 
 
 @ti.kernel
-def kernel_simulate(geo: f64_3d, sc: f64_3d, samp_seg: i32_2d, chain: f64_3d, tk: f64_2d,
+def kernel_simulate(geo: f64_3d, sc: vsc_2d, samp_seg: i32_2d, chain: f64_3d, tk: f64_2d,
                     seg_start: f64_2d, seg_beh: i32_2d, seg_par: f64_3d, run_end: f64_2d,
                     n_seg: i32_1d, car: f64_2d, vtrack: i32_1d, vncar: i32_1d, vpar: f64_2d,
                     vmass: f64_2d, cfg: f64_1d, n_steps: ti.i32, n_total: ti.i32,

@@ -6,12 +6,13 @@ live here too (``SC_*``, ``VP_*``, ``CFG_*``, ``ST_*``, ``AC_*``, ``TR_*``, ``B_
 """
 import taichi as ti
 
-from .types import f64_1d, f64_2d, f64_3d, i32_1d, i32_2d
+from .types import f64_1d, f64_2d, f64_3d, i32_1d, i32_2d, vsc_2d
 
 vec3 = ti.types.vector(3, ti.f64)
 vec8 = ti.types.vector(8, ti.f64)
 vec10 = ti.types.vector(10, ti.f64)
 vec18 = ti.types.vector(18, ti.f64)
+vec16 = ti.types.vector(16, ti.f64)
 
 MAX_CARS = 16
 # per-sample scalars
@@ -138,8 +139,8 @@ def func_eval(s: ti.f64, v: ti.f64, phase: ti.i32, a_t: ti.f64, i_v: ti.i32, k: 
     Returns ``(F_drive, F_resist, F_static, lift_vmin, n_station_cars, back_of_last_car,
     M, F_gravity, g...)``: ``F_drive`` (N) acts forward whatever the motion (gravity,
     boosts), ``F_resist`` (N, >= 0) opposes the motion at speed ``v`` (rolling, brakes, drag),
-    ``F_static`` (N) is the rolling resistance that can hold the train at rest,
-    ``lift_vmin`` (m/s) the largest lift speed over cars on lifts (-1: none). Entries 8..17
+    ``F_static`` (N) is the rolling resistance that can hold the train at rest (evaluated
+    only when ``v == 0``, the one case that reads it; 0 otherwise), ``lift_vmin`` (m/s) the largest lift speed over cars on lifts (-1: none). Entries 8..17
     (entry 13, the energy, is 0 here: :func:`func_energy` computes it when needed)
     are :func:`func_gforces`' values for tangential acceleration ``a_t`` (analytic:
     ``f = a_t t + v^2 (kappa + h u'') + a_t h u' - g_vec`` projected on (u, b, t)).
@@ -171,40 +172,61 @@ def func_eval(s: ti.f64, v: ti.f64, phase: ti.i32, a_t: ti.f64, i_v: ti.i32, k: 
     gv0 = 0.0
     gl0 = 0.0
     glo0 = 0.0
-    f = s
-    fp = 1.0
-    b = s
     s0 = func_wrap(s, length, inv_len, closed)
     i0 = func_interval(s0, inv_ds, n)
     w0 = (s0 - i0 * ds) * inv_ds
-    for c in range(vncar[i_v]):
-        bb = func_car_back(chain, k, c, s, i0, w0, inv_ds)
-        b = bb[0]
-        sig = 0.5 * (f + b)
-        sigp = 0.5 * (fp + bb[1])
+    # First pass: every car's mass point (interval, weight, d sigma / ds), so that the second
+    # pass's table loads do not wait on one car's address chain after another. Distances are
+    # measured back from the train's front (``e_*``) and subtracted from the folded front, so a
+    # closed track needs one conditional wrap instead of a floor per car.
+    ncar = vncar[i_v]
+    ci = ti.Vector([0] * MAX_CARS, ti.i32)
+    cw = vec16(0.0)
+    csp = vec16(0.0)
+    csw = vec16(0.0)
+    e_f = 0.0  # train front -> this car's front (m)
+    e_b = 0.0  # train front -> this car's back (m)
+    fp = 1.0
+    for c in range(ncar):
+        d0 = chain[k, i0, c]
+        dd = chain[k, i0 + 1, c] - d0
+        e_b = d0 + w0 * dd
+        bp = 1.0 - dd * inv_ds
+        csp[c] = 0.5 * (fp + bp)
+        sw = s0 - 0.5 * (e_f + e_b)
+        if closed > 0.5 and sw < 0.0:
+            sw += length
+        u = sw * inv_ds
+        i = ti.cast(ti.min(ti.max(u, 0.0), n - 2.0), ti.i32)
+        ci[c] = i
+        csw[c] = sw
+        cw[c] = u - i
+        e_f = e_b + car[c, 1]
+        fp = bp
+    b = s - e_b
+    for c in range(ncar):
+        sigp = csp[c]
         m = vmass[i_v, c]
         total_m += m
-        sw = func_wrap(sig, length, inv_len, closed)
-        i = func_interval(sw, inv_ds, n)
-        w = (sw - i * ds) * inv_ds
-        dy = func_hermite_d(sc[k, i, SC_Y], sc[k, i, SC_TY], sc[k, i + 1, SC_Y],
-                            sc[k, i + 1, SC_TY], w, inv_ds)
-        ku = func_lerp(sc, k, i, w, SC_KU)
-        kb = func_lerp(sc, k, i, w, SC_KB)
-        uy = func_lerp(sc, k, i, w, SC_UY)
-        by = func_lerp(sc, k, i, w, SC_BY)
+        sw = csw[c]
+        i = ci[c]
+        w = cw[c]
+        r0 = sc[k, i]
+        r1 = sc[k, i + 1]
+        lv = r0 + w * (r1 - r0)  # every per-sample scalar, interpolated
+        dy = func_hermite_d(r0[SC_Y], r0[SC_TY], r1[SC_Y], r1[SC_TY], w, inv_ds)
+        ku = lv[SC_KU]
+        kb = lv[SC_KB]
+        uy = lv[SC_UY]
+        by = lv[SC_BY]
         nu = m * (v * v * ku + gravity * uy)
         nb = m * (v * v * kb + gravity * by)
-        nu0 = m * gravity * uy
-        nb0 = m * gravity * by
         roll = mu * (ti.abs(nu) + ti.abs(nb))
-        roll0 = mu * (ti.abs(nu0) + ti.abs(nb0))
         if thesis:
             wsets = car[c, 2]
             roll = mu * m * gravity * (wsets * ti.abs(uy) + 0.5 * wsets * ti.abs(by))
-            roll0 = roll
-            nu = nu0
-            nb = nb0
+            nu = m * gravity * uy
+            nb = m * gravity * by
         fg = -m * gravity * dy
         fd_c = fg
         fr_c = roll
@@ -230,15 +252,16 @@ def func_eval(s: ti.f64, v: ti.f64, phase: ti.i32, a_t: ti.f64, i_v: ti.i32, k: 
         f_drive += fd_c * sigp
         f_grav += fg * sigp
         f_res += fr_c * sigp
-        f_stat += roll0 * sigp
+        if v == 0.0:  # the holding friction: only a train at rest uses it
+            f_stat += roll * sigp
         if ti.static(with_g):
-            ty = func_lerp(sc, k, i, w, SC_TY)
+            ty = lv[SC_TY]
             v2 = v * v
-            gv = (v2 * (ku + h * func_lerp(sc, k, i, w, SC_DDUU)) + gravity * uy) * inv_g
-            gl = (a_t * h * func_lerp(sc, k, i, w, SC_DUB)
-                  + v2 * (kb + h * func_lerp(sc, k, i, w, SC_DDUB)) + gravity * by) * inv_g
-            glo = (a_t * (1.0 + h * func_lerp(sc, k, i, w, SC_DUT))
-                   + v2 * h * func_lerp(sc, k, i, w, SC_DDUT) + gravity * ty) * inv_g
+            gv = (v2 * (ku + h * lv[SC_DDUU]) + gravity * uy) * inv_g
+            gl = (a_t * h * lv[SC_DUB]
+                  + v2 * (kb + h * lv[SC_DDUB]) + gravity * by) * inv_g
+            glo = (a_t * (1.0 + h * lv[SC_DUT])
+                   + v2 * h * lv[SC_DDUT] + gravity * ty) * inv_g
             gv_max = ti.max(gv_max, gv)
             gv_min = ti.min(gv_min, gv)
             gl_max = ti.max(gl_max, ti.abs(gl))
@@ -249,8 +272,6 @@ def func_eval(s: ti.f64, v: ti.f64, phase: ti.i32, a_t: ti.f64, i_v: ti.i32, k: 
                 gv0 = (v2 * ku + gravity * uy) * inv_g
                 gl0 = (v2 * kb + gravity * by) * inv_g
                 glo0 = (a_t + gravity * ty) * inv_g
-        f = b - car[c, 1]
-        fp = bb[1]
     f_res += 0.5 * cfg[CFG_RHO] * vpar[i_v, VP_CDA] * v * v
     return vec18(f_drive, f_res, f_stat, lift_vmin, n_station, b, total_m, f_grav, gv_max,
                  gv_min, gl_max, glo_max, neg, energy, gv0, gl0, glo0, 1.0)
@@ -280,8 +301,8 @@ def func_energy(s: ti.f64, v: ti.f64, i_v: ti.i32, k: ti.i32, sc: ti.template(),
         sw = func_wrap(0.5 * (f + b), length, tk[k, 5], closed)
         i = func_interval(sw, inv_ds, tk[k, 3])
         w = (sw - i * ds) * inv_ds
-        y = func_hermite(sc[k, i, SC_Y], sc[k, i, SC_TY], sc[k, i + 1, SC_Y],
-                         sc[k, i + 1, SC_TY], w, ds)
+        y = func_hermite(sc[k, i][SC_Y], sc[k, i][SC_TY], sc[k, i + 1][SC_Y],
+                         sc[k, i + 1][SC_TY], w, ds)
         energy += vmass[i_v, c] * (0.5 * v * v + gravity * y)
         f = b - car[c, 1]
     return energy
@@ -351,8 +372,8 @@ def func_gforces_difference(s: ti.f64, v: ti.f64, i_v: ti.i32, k: ti.i32, geo: t
         sw = func_wrap(sig, length, tk[k, 5], closed)
         i = func_interval(sw, tk[k, 4], n)
         w = (sw - i * ds) * tk[k, 4]
-        y = func_hermite(sc[k, i, SC_Y], sc[k, i, SC_TY], sc[k, i + 1, SC_Y],
-                         sc[k, i + 1, SC_TY], w, ds)
+        y = func_hermite(sc[k, i][SC_Y], sc[k, i][SC_TY], sc[k, i + 1][SC_Y],
+                         sc[k, i + 1][SC_TY], w, ds)
         energy += m * (0.5 * v * v + gravity * y)
         gv = 0.0
         gl = 0.0

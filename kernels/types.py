@@ -10,3 +10,6 @@ i32_2d = ti.types.ndarray(dtype=ti.i32, ndim=2)
 i64_2d = ti.types.ndarray(dtype=ti.i64, ndim=2)
 u32_2d = ti.types.ndarray(dtype=ti.u32, ndim=2)
 u8_3d = ti.types.ndarray(dtype=ti.u8, ndim=3)
+# per-sample rows of the physics scalars (``tcoaster.kernels.train.NSC`` = 11 per row): one
+# address per row instead of one per field
+vsc_2d = ti.types.ndarray(dtype=ti.types.vector(11, ti.f64), ndim=2)
