@@ -188,15 +188,16 @@ def kernel_simulate(geo: f64_3d, sc: vsc_2d, samp_seg: i32_2d, chain: f64_3d, tk
                         if ev1[3] >= 0.0 and v < ev1[3]:
                             v = ev1[3]
                             constrained = 1
-                        sw = func_wrap(s, length, tk[k, 5], closed)
-                        i_f = func_interval(sw, tk[k, 4], tk[k, 3])
-                        g_f = func_segment(samp_seg, seg_start, n_seg, k, i_f, sw)
+                        g_f = ti.cast(ev1[13], ti.i32)  # the front's segment at s
                         b_f = seg_beh[k, g_f]
-                        front_station = (b_f == B_STATION or b_f == B_SHUTTLE) and sw >= 0.0
+                        # folded s >= 0: always on a closed track
+                        front_station = (b_f == B_STATION or b_f == B_SHUTTLE) and \
+                            (closed > 0.5 or s >= 0.0)
                         if phase == PH_RUNNING and front_station and v > 0.0:
                             phase = PH_ARRIVING
                             stseg = g_f
-                            target = s + (run_end[k, g_f] - sw)
+                            target = s + (run_end[k, g_f]
+                                          - func_wrap(s, length, tk[k, 5], closed))
                         if phase == PH_ARRIVING:
                             vmin_st = seg_par[k, stseg, 2] * vpar[i_v, VP_LIFT]
                             if v < vmin_st:

@@ -141,8 +141,8 @@ def func_eval(s: ti.f64, v: ti.f64, phase: ti.i32, a_t: ti.f64, i_v: ti.i32, k: 
     boosts), ``F_resist`` (N, >= 0) opposes the motion at speed ``v`` (rolling, brakes, drag),
     ``F_static`` (N) is the rolling resistance that can hold the train at rest (evaluated
     only when ``v == 0``, the one case that reads it; 0 otherwise), ``lift_vmin`` (m/s) the largest lift speed over cars on lifts (-1: none). Entries 8..17
-    (entry 13, the energy, is 0 here: :func:`func_energy` computes it when needed)
-    are :func:`func_gforces`' values for tangential acceleration ``a_t`` (analytic:
+    (entry 13, in place of the energy, which :func:`func_energy` computes when needed: the
+    segment holding the front, with ``with_g``; else 0) are :func:`func_gforces`' values for tangential acceleration ``a_t`` (analytic:
     ``f = a_t t + v^2 (kappa + h u'') + a_t h u' - g_vec`` projected on (u, b, t)).
     """
     ds = tk[k, 0]
@@ -168,7 +168,6 @@ def func_eval(s: ti.f64, v: ti.f64, phase: ti.i32, a_t: ti.f64, i_v: ti.i32, k: 
     gl_max = 0.0
     glo_max = 0.0
     neg = 0.0
-    energy = 0.0
     gv0 = 0.0
     gl0 = 0.0
     glo0 = 0.0
@@ -204,6 +203,9 @@ def func_eval(s: ti.f64, v: ti.f64, phase: ti.i32, a_t: ti.f64, i_v: ti.i32, k: 
         e_f = e_b + car[c, 1]
         fp = bp
     b = s - e_b
+    g_front = 0
+    if ti.static(with_g):  # the kernel's station logic needs the front's segment
+        g_front = func_segment(samp_seg, seg_start, n_seg, k, i0, s0)
     for c in range(ncar):
         sigp = csp[c]
         m = vmass[i_v, c]
@@ -274,7 +276,7 @@ def func_eval(s: ti.f64, v: ti.f64, phase: ti.i32, a_t: ti.f64, i_v: ti.i32, k: 
                 glo0 = (a_t + gravity * ty) * inv_g
     f_res += 0.5 * cfg[CFG_RHO] * vpar[i_v, VP_CDA] * v * v
     return vec18(f_drive, f_res, f_stat, lift_vmin, n_station, b, total_m, f_grav, gv_max,
-                 gv_min, gl_max, glo_max, neg, energy, gv0, gl0, glo0, 1.0)
+                 gv_min, gl_max, glo_max, neg, g_front, gv0, gl0, glo0, 1.0)
 
 
 @ti.func
