@@ -11,7 +11,9 @@ Compilation is excluded (one warm-up launch first).
                                  [--initial-position M --initial-speed V]
 
 By default the trains start in the station (carried at its speed, then waiting);
-``--initial-position 105 --initial-speed 10`` times free running past the lift instead.
+``--initial-position 105 --initial-speed 10`` times free running past the lift instead, and
+``--variants 10000 --seconds 80`` a whole ride (a step's cost depends on what the train does,
+so BENCHMARKS.md reports all three).
 """
 from __future__ import annotations
 

@@ -9,7 +9,8 @@ work) so that the equations of motion conserve ``E = M v^2 / 2 + sum_c m_c g y(s
 Array layouts (all float64 unless marked int32; ``K`` tracks, ``S`` samples, ``V`` variants):
 
 * ``geo[K, S, 12]``: position, tangent, up, d up / ds per sample;
-* ``sc[K, S, NSC]``: per-sample scalars, indices ``SC_*`` (all layouts and codes in
+* ``sc[K, S]`` rows of ``NSC`` float64: per-sample scalars, indices ``SC_*`` (the host passes
+  a ``[K, S, NSC]`` array; all layouts and codes in
   :mod:`tcoaster.kernels.train`);
 * ``samp_seg[K, S]`` int32: segment of each sample;
 * ``chain[K, S, n_cars]``: arc distance (m) from the train's front at the sample to each car's

@@ -18,6 +18,7 @@ MAX_CARS = 16
 # per-sample scalars
 SC_Y, SC_TY, SC_KU, SC_KB, SC_UY, SC_BY, SC_DUT, SC_DUB, SC_DDUT, SC_DDUU, SC_DDUB = range(11)
 NSC = 11
+assert vsc_2d.dtype.n == NSC, "kernels/types.py: vsc_2d must hold NSC scalars per row"
 # behaviours (tcoaster.track.BEHAVIORS)
 B_TRACK, B_LIFT, B_BRAKE, B_BOOST, B_STATION, B_SHUTTLE = range(6)
 # per-variant parameters
