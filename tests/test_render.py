@@ -84,6 +84,46 @@ def test_writer_abort_leaves_no_file(tmp_path):
         output_kind("ride.avi")
 
 
+def test_writer_ffmpeg_death_is_a_clear_error(tmp_path):
+    """Frames go to ffmpeg from a background thread; when ffmpeg dies mid-video, a later
+    write (or the close) raises one TcoasterError naming the file, nothing hangs and the
+    temporary video is removed."""
+    from tcoaster.errors import TcoasterError
+
+    out = tmp_path / "x.mp4"
+    frame = np.zeros((720, 1280, 3), np.uint8)   # 2.7 MB, far more than the pipe buffer
+    w = FrameWriter(str(out), 1280, 720, 30, quiet=True)
+    w.write(frame)
+    w._proc.kill()
+    with pytest.raises(TcoasterError, match=r"x\.mp4: ffmpeg failed"):
+        for _ in range(50):
+            w.write(frame)
+        w.close()
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_writer_frames_survive_buffer_reuse(tmp_path):
+    """The feeder copies each frame: overwriting the caller's buffer right after write()
+    must not change what was encoded."""
+    out = tmp_path / "y.mp4"
+    buf = np.zeros((16, 32, 3), np.uint8)
+    with FrameWriter(str(out), 32, 16, 10, quiet=True) as w:
+        for v in (0, 255, 0, 255):
+            buf[:] = v
+            w.write(buf)
+            buf[:] = 128     # scribbled before the feeder thread may have written it
+    cap = cv2.VideoCapture(str(out))
+    means = []
+    while True:
+        ok, img = cap.read()
+        if not ok:
+            break
+        means.append(float(img.mean()))
+    cap.release()
+    assert len(means) == 4
+    assert means[0] < 20 and means[1] > 235 and means[2] < 20 and means[3] > 235
+
+
 # -- scene and cameras -----------------------------------------------------------------------------
 def test_onride_track_below_horizon(tmp_path):
     out = tmp_path / "on.png"

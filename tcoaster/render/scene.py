@@ -41,8 +41,11 @@ class TrackPath:
         s = np.asarray(s, dtype=np.float64)
         if self.closed:
             s = np.mod(s, self.length)
-        sc = np.clip(s, 0.0, self.length)
-        i = np.clip(np.searchsorted(self.s, sc, side="right") - 1, 0, len(self.s) - 2)
+        # np.minimum/np.maximum, not np.clip: these run per car per frame on tiny arrays,
+        # where np.clip's dispatch costs more than the arithmetic
+        sc = np.minimum(np.maximum(s, 0.0), self.length)
+        i = np.minimum(np.maximum(np.searchsorted(self.s, sc, side="right") - 1, 0),
+                       len(self.s) - 2)
         w = (sc - self.s[i]) / np.maximum(self.s[i + 1] - self.s[i], 1e-12)
         return s, sc, i, w[..., None]
 
@@ -74,18 +77,36 @@ class TrackPath:
     def chord_back(self, s_front: float, length: float) -> float:
         """Arc length of the first point behind ``s_front`` at Euclidean distance ``length``
         (the chord method, thesis 5.6.2)."""
+        if length <= 0.0:
+            return float(s_front)
         pf = self.point(s_front)
-        deltas = np.linspace(0.0, 4.0 * length, 801)
-        d = np.linalg.norm(self.point(s_front - deltas) - pf, axis=-1)
+        # A chord is never longer than its arc, so the point lies at least `length` behind:
+        # scan [length, 4 length] in steps of length / 8, then the bracketing step in steps of
+        # length / 200 (the same sample positions as one fine scan of [0, 4 length], at 1/16
+        # of its cost; a track would need a radius far below validation's 3 m to cross the
+        # distance twice within one coarse step).
+        coarse = np.linspace(length, 4.0 * length, 25)
+        d = np.linalg.norm(self.point(s_front - coarse) - pf, axis=-1)
         hit = np.flatnonzero(d >= length)
         if hit.size == 0:
             return s_front - length
         j = int(hit[0])
-        if j == 0:
-            return s_front
-        d0, d1 = d[j - 1], d[j]
+        if j == 0:  # straight behind: the chord equals the arc
+            return float(s_front - length)
+        deltas = np.linspace(coarse[j - 1], coarse[j], 26)
+        d = np.linalg.norm(self.point(s_front - deltas) - pf, axis=-1)
+        d[-1] = max(d[-1], length)  # the coarse scan's hit, whatever the rounding
+        k = max(int(np.flatnonzero(d >= length)[0]), 1)
+        d0, d1 = d[k - 1], d[k]
         f = (length - d0) / max(d1 - d0, 1e-12)
-        return float(s_front - (deltas[j - 1] + f * (deltas[j] - deltas[j - 1])))
+        return float(s_front - (deltas[k - 1] + f * (deltas[k] - deltas[k - 1])))
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Cross product of two 3-vectors (np.cross's generic axis handling costs ~30 us a call,
+    and placing a train takes several per car per frame)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+                     a[0] * b[1] - a[1] * b[0]])
 
 
 def car_frames(path: TrackPath, s_front: float, n_cars: int, car_length: float,
@@ -115,10 +136,11 @@ def place_car(car_vertices: np.ndarray, car_normals: np.ndarray, car_front: floa
     u = up - float(up @ t) * t
     nu = float(np.linalg.norm(u))
     if nu < 1e-9:  # up along the chord: pick anything orthogonal
-        u = np.cross(t, [1.0, 0.0, 0.0]) if abs(t[0]) < 0.9 else np.cross(t, [0.0, 1.0, 0.0])
+        u = _cross(t, np.array([1.0, 0.0, 0.0])) if abs(t[0]) < 0.9 else \
+            _cross(t, np.array([0.0, 1.0, 0.0]))
         nu = float(np.linalg.norm(u))
     u = u / nu
-    b = np.cross(u, t)
+    b = _cross(u, t)
     rot = np.stack([b, u, t], axis=1)                       # columns: local x, y, z
     origin = front - car_front * t
     return car_vertices @ rot.T + origin, car_normals @ rot.T
@@ -244,7 +266,7 @@ class RideScene:
             t /= max(float(np.linalg.norm(t)), 1e-12)
             u = ups[0] - float(ups[0] @ t) * t
             u /= max(float(np.linalg.norm(u)), 1e-12)
-            b = np.cross(u, t)
+            b = _cross(u, t)
             rot = np.stack([b, u, t], axis=1)
             local = (eye - (front[0] - car.front * t)) @ rot
             lo, hi = lv.min(axis=0), lv.max(axis=0)

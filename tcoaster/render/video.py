@@ -75,6 +75,47 @@ def _png_bytes(frame: np.ndarray) -> bytes:
     return buf.tobytes()
 
 
+class _PipeFeeder:
+    """Writes byte strings to a pipe from a background thread, so that the caller renders
+    the next frame while the encoder reads this one (a frame is ~2.7 MB at 720p, far more than
+    the pipe buffer, so a direct write blocks until ffmpeg has taken it). At most ``depth``
+    frames wait; the first write error is kept and raised by :meth:`put` / :meth:`finish`."""
+
+    def __init__(self, stream, depth: int = 3) -> None:
+        import queue
+        import threading
+
+        self._stream = stream
+        self._queue: "queue.Queue[bytes | None]" = queue.Queue(maxsize=depth)
+        self.error: OSError | None = None
+        self._thread = threading.Thread(target=self._run, name="tcoaster-ffmpeg-feeder",
+                                        daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        while True:
+            data = self._queue.get()
+            if data is None:
+                return
+            if self.error is None:  # after an error: keep draining, write nothing
+                try:
+                    self._stream.write(data)
+                except OSError as exc:  # BrokenPipeError: ffmpeg died
+                    self.error = exc
+
+    def put(self, data: bytes) -> None:
+        if self.error is not None:
+            raise self.error
+        self._queue.put(data)
+
+    def finish(self) -> None:
+        """Wait until everything queued is written (or dropped after an error)."""
+        self._queue.put(None)
+        self._thread.join()
+        if self.error is not None:
+            raise self.error
+
+
 class FrameWriter:
     """Writes RGB ``uint8 [height, width, 3]`` frames to ``path`` (see the module docstring).
 
@@ -97,6 +138,7 @@ class FrameWriter:
             raise OptionError(f"-o: the directory {d} does not exist")
         self.frames = 0
         self._proc = self._cv = None
+        self._feeder: _PipeFeeder | None = None
         self._tmp: str | None = None
         self.encoder = "png"
         if self.kind == "mp4":
@@ -112,6 +154,7 @@ class FrameWriter:
                 self._proc = subprocess.Popen(cmd, stdin=subprocess.PIPE,
                                               stdout=subprocess.DEVNULL,
                                               stderr=subprocess.PIPE)
+                self._feeder = _PipeFeeder(self._proc.stdin)
             else:
                 import cv2
 
@@ -135,13 +178,10 @@ class FrameWriter:
             raise OptionError(f"{self.path}: a single .png holds one frame (use --frames 1, "
                               "or a pattern like frames/%05d.png)")
         if self._proc is not None:
-            try:
-                self._proc.stdin.write(np.ascontiguousarray(frame).tobytes())
-            except BrokenPipeError:
-                err = self._proc.stderr.read().decode(errors="replace").strip()
-                self.abort()
-                raise TcoasterError(f"{self.path}: ffmpeg failed: "
-                                    f"{err.splitlines()[-1] if err else 'broken pipe'}") from None
+            try:  # a copy: the caller reuses its frame buffer while the feeder writes
+                self._feeder.put(np.ascontiguousarray(frame).tobytes())
+            except OSError:
+                self._ffmpeg_failed()
         elif self._cv is not None:
             self._cv.write(np.ascontiguousarray(frame[..., ::-1]))
         elif self.kind == "pattern":
@@ -154,9 +194,26 @@ class FrameWriter:
         if self._tmp and os.path.exists(self._tmp):
             os.unlink(self._tmp)
 
+    def _ffmpeg_failed(self) -> None:
+        """ffmpeg stopped reading: stop, remove the temporary file, raise its last words."""
+        proc = self._proc
+        try:
+            proc.kill()
+        except OSError:
+            pass
+        err = proc.stderr.read().decode(errors="replace").strip()
+        self.abort()
+        raise TcoasterError(f"{self.path}: ffmpeg failed: "
+                            f"{err.splitlines()[-1] if err else 'broken pipe'}") from None
+
     def close(self) -> None:
         """Finish the file (video: wait for the encoder, then rename into place)."""
         if self._proc is not None:
+            try:
+                self._feeder.finish()
+            except OSError:
+                self._ffmpeg_failed()
+            self._feeder = None
             proc, self._proc = self._proc, None
             proc.stdin.close()
             err = proc.stderr.read().decode(errors="replace").strip()
@@ -175,11 +232,17 @@ class FrameWriter:
         """Stop without producing the file (temporary video removed; PNGs written stay)."""
         if self._proc is not None:
             proc, self._proc = self._proc, None
+            proc.kill()  # first: a feeder blocked in a write then fails and drains
+            if self._feeder is not None:
+                feeder, self._feeder = self._feeder, None
+                try:
+                    feeder.finish()
+                except OSError:
+                    pass
             try:
                 proc.stdin.close()
             except OSError:
                 pass
-            proc.kill()
             proc.wait()
         if self._cv is not None:
             self._cv.release()
