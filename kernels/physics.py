@@ -9,8 +9,9 @@ work) so that the equations of motion conserve ``E = M v^2 / 2 + sum_c m_c g y(s
 Array layouts (all float64 unless marked int32; ``K`` tracks, ``S`` samples, ``V`` variants):
 
 * ``geo[K, S, 12]``: position, tangent, up, d up / ds per sample;
-* ``sc[K, S]`` rows of ``NSC`` float64: per-sample scalars, indices ``SC_*`` (the host passes
-  a ``[K, S, NSC]`` array; all layouts and codes in
+* ``sc[K * S]`` rows of ``NSC`` float64: per-sample scalars, indices ``SC_*``, track ``k``'s
+  sample ``i`` in row ``k * S + i`` (the host passes its ``[K, S, NSC]`` array reshaped;
+  rows are read through :func:`~tcoaster.kernels.train.func_row`; all layouts and codes in
   :mod:`tcoaster.kernels.train`);
 * ``samp_seg[K, S]`` int32: segment of each sample;
 * ``chain[K, S, n_cars]``: arc distance (m) from the train's front at the sample to each car's
@@ -33,10 +34,10 @@ from .train import *  # noqa: F401,F403
 
 
 @ti.kernel
-def kernel_simulate(geo: f64_3d, sc: vsc_2d, samp_seg: i32_2d, chain: f64_3d, tk: f64_2d,
+def kernel_simulate(geo: f64_3d, sc: vsc_1d, samp_seg: i32_2d, chain: f64_3d, tk: vtk_1d,
                     seg_start: f64_2d, seg_beh: i32_2d, seg_par: f64_3d, run_end: f64_2d,
-                    n_seg: i32_1d, car: f64_2d, vtrack: i32_1d, vncar: i32_1d, vpar: f64_2d,
-                    vmass: f64_2d, cfg: f64_1d, n_steps: ti.i32, n_total: ti.i32,
+                    n_seg: i32_1d, car: f64_2d, vtrack: i32_1d, vncar: i32_1d, vpar: vvp_1d,
+                    vmass: vms_1d, cfg: f64_1d, n_steps: ti.i32, n_total: ti.i32,
                     every: ti.i32, row0: ti.i32, state: f64_2d, acc: f64_2d, gst: f64_3d,
                     trace: f64_3d):
     """Advance every variant by up to ``n_steps`` steps (never past step ``n_total``).
@@ -51,11 +52,12 @@ def kernel_simulate(geo: f64_3d, sc: vsc_2d, samp_seg: i32_2d, chain: f64_3d, tk
     missed or a behaviour changed the position or the phase (same bits either way). The energy
     is evaluated only for trace rows and the final state.
     """
-    for i_v in range(vtrack.shape[0]):
-        k = vtrack[i_v]
+    for i_v0 in range(vtrack.shape[0]):
+        i_v = i_v0 & ROW_MASK  # the masks only tell LLVM the indices are small (func_row)
+        k = vtrack[i_v] & ROW_MASK
         dt = cfg[CFG_DT]
-        length = tk[k, 1]
-        closed = tk[k, 2]
+        length = tk[k][1]
+        closed = tk[k][2]
         diff = cfg[CFG_GMETHOD] > 0.5
         s = state[i_v, ST_S]
         v = state[i_v, ST_V]
@@ -171,7 +173,7 @@ def kernel_simulate(geo: f64_3d, sc: vsc_2d, samp_seg: i32_2d, chain: f64_3d, tk
                         v_p = lift_prev
                         pc = 1
                     if phase == PH_ARRIVING:
-                        vmin_p = seg_par[k, stseg, 2] * vpar[i_v, VP_LIFT]
+                        vmin_p = seg_par[k, stseg, 2] * vpar[i_v][VP_LIFT]
                         if v_p < vmin_p:
                             v_p = vmin_p
                             pc = 1
@@ -198,9 +200,9 @@ def kernel_simulate(geo: f64_3d, sc: vsc_2d, samp_seg: i32_2d, chain: f64_3d, tk
                             phase = PH_ARRIVING
                             stseg = g_f
                             target = s + (run_end[k, g_f]
-                                          - func_wrap(s, length, tk[k, 5], closed))
+                                          - func_wrap(s, length, tk[k][5], closed))
                         if phase == PH_ARRIVING:
-                            vmin_st = seg_par[k, stseg, 2] * vpar[i_v, VP_LIFT]
+                            vmin_st = seg_par[k, stseg, 2] * vpar[i_v][VP_LIFT]
                             if v < vmin_st:
                                 v = vmin_st
                                 constrained = 1
@@ -281,11 +283,11 @@ def kernel_simulate(geo: f64_3d, sc: vsc_2d, samp_seg: i32_2d, chain: f64_3d, tk
                 if every > 0 and steps % every == 0:
                     row = steps // every - 1 - row0
                     if row >= 0 and row < trace.shape[1]:
-                        sw = func_wrap(s, length, tk[k, 5], closed)
-                        i_f = func_interval(sw, tk[k, 4], tk[k, 3])
-                        w_f = (sw - i_f * tk[k, 0]) / tk[k, 0]
+                        sw = func_wrap(s, length, tk[k][5], closed)
+                        i_f = func_interval(sw, tk[k][4], tk[k][3])
+                        w_f = (sw - i_f * tk[k][0]) / tk[k][0]
                         g_f = func_segment(samp_seg, seg_start, n_seg, k, i_f, sw)
-                        p_f = func_hermite_vec(geo, k, i_f, w_f, tk[k, 0], 0, 3)
+                        p_f = func_hermite_vec(geo, k, i_f, w_f, tk[k][0], 0, 3)
                         code = 0.0
                         if done == 1:
                             code = 3.0 + endst

@@ -6,7 +6,7 @@ live here too (``SC_*``, ``VP_*``, ``CFG_*``, ``ST_*``, ``AC_*``, ``TR_*``, ``B_
 """
 import taichi as ti
 
-from .types import f64_1d, f64_2d, f64_3d, i32_1d, i32_2d, vsc_2d
+from .types import f64_1d, f64_2d, f64_3d, i32_1d, i32_2d, vms_1d, vsc_1d, vtk_1d, vvp_1d
 
 vec3 = ti.types.vector(3, ti.f64)
 vec8 = ti.types.vector(8, ti.f64)
@@ -18,12 +18,19 @@ MAX_CARS = 16
 # per-sample scalars
 SC_Y, SC_TY, SC_KU, SC_KB, SC_UY, SC_BY, SC_DUT, SC_DUB, SC_DDUT, SC_DDUU, SC_DDUB = range(11)
 NSC = 11
-assert vsc_2d.dtype.n == NSC, "kernels/types.py: vsc_2d must hold NSC scalars per row"
+assert vsc_1d.dtype.n == NSC, "kernels/types.py: vsc_1d must hold NSC scalars per row"
+# Row indices of the flattened tables are masked to 26 bits (func_row). Taichi computes ndarray
+# addresses in 32-bit arithmetic without overflow flags, so LLVM must sign-extend every
+# `row * width + field` separately (three instructions per load); with the mask LLVM knows the
+# sum cannot overflow, computes `row * width` once in 64 bits and folds each field into the load.
+ROW_BITS = 26
+ROW_MASK = (1 << ROW_BITS) - 1
 # behaviours (tcoaster.track.BEHAVIORS)
 B_TRACK, B_LIFT, B_BRAKE, B_BOOST, B_STATION, B_SHUTTLE = range(6)
 # per-variant parameters
 VP_MU, VP_CDA, VP_G, VP_V0, VP_S0, VP_BOOST, VP_BRAKE, VP_LIFT, VP_H, VP_MASS = range(10)
 NVP = 10
+assert vvp_1d.dtype.n == NVP and vms_1d.dtype.n == MAX_CARS and vtk_1d.dtype.n == 6
 # run configuration
 CFG_DT, CFG_RHO, CFG_WAIT, CFG_INTEGRATOR, CFG_FRICTION, CFG_GMETHOD, CFG_CONTINUE = range(7)
 NCFG = 8
@@ -69,6 +76,13 @@ def func_segment(samp_seg: ti.template(), seg_start: ti.template(), n_seg: ti.te
     while g + 1 < n_seg[k] and sw >= seg_start[k, g + 1]:
         g += 1
     return g
+
+
+@ti.func
+def func_row(k: ti.i32, n_rows: ti.i32, i: ti.i32) -> ti.i32:
+    """Row of sample ``i`` of track ``k`` in a flattened ``[K * n_rows]`` table (see
+    :data:`ROW_MASK`; the host checks ``K * n_rows`` fits)."""
+    return (k * n_rows + i) & ROW_MASK
 
 
 @ti.func
@@ -146,15 +160,15 @@ def func_eval(s: ti.f64, v: ti.f64, phase: ti.i32, a_t: ti.f64, i_v: ti.i32, k: 
     segment holding the front, with ``with_g``; else 0) are :func:`func_gforces`' values for tangential acceleration ``a_t`` (analytic:
     ``f = a_t t + v^2 (kappa + h u'') + a_t h u' - g_vec`` projected on (u, b, t)).
     """
-    ds = tk[k, 0]
-    length = tk[k, 1]
-    closed = tk[k, 2]
-    n = tk[k, 3]
-    mu = vpar[i_v, VP_MU]
-    gravity = vpar[i_v, VP_G]
+    ds = tk[k][0]
+    length = tk[k][1]
+    closed = tk[k][2]
+    n = tk[k][3]
+    mu = vpar[i_v][VP_MU]
+    gravity = vpar[i_v][VP_G]
     inv_g = 1.0 / gravity
-    inv_ds = tk[k, 4]
-    inv_len = tk[k, 5]
+    inv_ds = tk[k][4]
+    inv_len = tk[k][5]
     thesis = cfg[CFG_FRICTION] > 0.5
     f_drive = 0.0
     f_res = 0.0
@@ -163,7 +177,7 @@ def func_eval(s: ti.f64, v: ti.f64, phase: ti.i32, a_t: ti.f64, i_v: ti.i32, k: 
     lift_vmin = -1.0
     n_station = 0.0
     total_m = 0.0
-    h = vpar[i_v, VP_H]
+    h = vpar[i_v][VP_H]
     gv_max = -1e300
     gv_min = 1e300
     gl_max = 0.0
@@ -204,18 +218,20 @@ def func_eval(s: ti.f64, v: ti.f64, phase: ti.i32, a_t: ti.f64, i_v: ti.i32, k: 
         e_f = e_b + car[c, 1]
         fp = bp
     b = s - e_b
+    n_rows = samp_seg.shape[1]  # samples per track in the flattened sc table
     g_front = 0
     if ti.static(with_g):  # the kernel's station logic needs the front's segment
         g_front = func_segment(samp_seg, seg_start, n_seg, k, i0, s0)
     for c in range(ncar):
         sigp = csp[c]
-        m = vmass[i_v, c]
+        m = vmass[i_v][c]
         total_m += m
         sw = csw[c]
         i = ci[c]
         w = cw[c]
-        r0 = sc[k, i]
-        r1 = sc[k, i + 1]
+        row = func_row(k, n_rows, i)
+        r0 = sc[row]
+        r1 = sc[row + 1]
         lv = r0 + w * (r1 - r0)  # every per-sample scalar, interpolated
         dy = func_hermite_d(r0[SC_Y], r0[SC_TY], r1[SC_Y], r1[SC_TY], w, inv_ds)
         ku = lv[SC_KU]
@@ -236,20 +252,20 @@ def func_eval(s: ti.f64, v: ti.f64, phase: ti.i32, a_t: ti.f64, i_v: ti.i32, k: 
         g = func_segment(samp_seg, seg_start, n_seg, k, i, sw)
         beh = seg_beh[k, g]
         if beh == B_BOOST:
-            fd_c += seg_par[k, g, 3] * vpar[i_v, VP_BOOST]
+            fd_c += seg_par[k, g, 3] * vpar[i_v][VP_BOOST]
         elif beh == B_BRAKE:
             if ti.abs(v) > seg_par[k, g, 1]:
-                fr_c += seg_par[k, g, 0] * vpar[i_v, VP_BRAKE] * ti.sqrt(nu * nu + nb * nb)
+                fr_c += seg_par[k, g, 0] * vpar[i_v][VP_BRAKE] * ti.sqrt(nu * nu + nb * nb)
         elif beh == B_LIFT:
-            lift_vmin = ti.max(lift_vmin, seg_par[k, g, 2] * vpar[i_v, VP_LIFT])
+            lift_vmin = ti.max(lift_vmin, seg_par[k, g, 2] * vpar[i_v][VP_LIFT])
         elif beh == B_STATION or beh == B_SHUTTLE:
             n_station += 1.0
-            vmin_st = seg_par[k, g, 2] * vpar[i_v, VP_LIFT]
+            vmin_st = seg_par[k, g, 2] * vpar[i_v][VP_LIFT]
             if phase == PH_ARRIVING and v > vmin_st:
-                fr_c += seg_par[k, g, 0] * vpar[i_v, VP_BRAKE] * ti.sqrt(nu * nu + nb * nb)
+                fr_c += seg_par[k, g, 0] * vpar[i_v][VP_BRAKE] * ti.sqrt(nu * nu + nb * nb)
             if phase == PH_DEPARTING:
                 if beh == B_SHUTTLE:
-                    fd_c += seg_par[k, g, 3] * vpar[i_v, VP_BOOST]
+                    fd_c += seg_par[k, g, 3] * vpar[i_v][VP_BOOST]
                 else:
                     lift_vmin = ti.max(lift_vmin, vmin_st)
         f_drive += fd_c * sigp
@@ -265,17 +281,21 @@ def func_eval(s: ti.f64, v: ti.f64, phase: ti.i32, a_t: ti.f64, i_v: ti.i32, k: 
                   + v2 * (kb + h * lv[SC_DDUB]) + gravity * by) * inv_g
             glo = (a_t * (1.0 + h * lv[SC_DUT])
                    + v2 * h * lv[SC_DDUT] + gravity * ty) * inv_g
-            gv_max = ti.max(gv_max, gv)
-            gv_min = ti.min(gv_min, gv)
-            gl_max = ti.max(gl_max, ti.abs(gl))
-            glo_max = ti.max(glo_max, ti.abs(glo))
+            # comparisons, not ti.max/ti.min: those keep NaN semantics (three instructions
+            # each on x86); the values are never NaN here
+            gv_max = gv if gv > gv_max else gv_max
+            gv_min = gv if gv < gv_min else gv_min
+            agl = ti.abs(gl)
+            aglo = ti.abs(glo)
+            gl_max = agl if agl > gl_max else gl_max
+            glo_max = aglo if aglo > glo_max else glo_max
             if gv < 0.0:
                 neg = 1.0
             if c == 0:
                 gv0 = (v2 * ku + gravity * uy) * inv_g
                 gl0 = (v2 * kb + gravity * by) * inv_g
                 glo0 = (a_t + gravity * ty) * inv_g
-    f_res += 0.5 * cfg[CFG_RHO] * vpar[i_v, VP_CDA] * v * v
+    f_res += 0.5 * cfg[CFG_RHO] * vpar[i_v][VP_CDA] * v * v
     return vec18(f_drive, f_res, f_stat, lift_vmin, n_station, b, total_m, f_grav, gv_max,
                  gv_min, gl_max, glo_max, neg, g_front, gv0, gl0, glo0, 1.0)
 
@@ -289,24 +309,25 @@ def func_energy(s: ti.f64, v: ti.f64, i_v: ti.i32, k: ti.i32, sc: ti.template(),
     Only the trace and the final state report it, so the kernel evaluates it lazily (at trace
     rows and at the end of a launch) instead of on every step.
     """
-    ds = tk[k, 0]
-    inv_ds = tk[k, 4]
-    length = tk[k, 1]
-    closed = tk[k, 2]
-    gravity = vpar[i_v, VP_G]
-    s0 = func_wrap(s, length, tk[k, 5], closed)
-    i0 = func_interval(s0, inv_ds, tk[k, 3])
+    ds = tk[k][0]
+    inv_ds = tk[k][4]
+    length = tk[k][1]
+    closed = tk[k][2]
+    gravity = vpar[i_v][VP_G]
+    s0 = func_wrap(s, length, tk[k][5], closed)
+    i0 = func_interval(s0, inv_ds, tk[k][3])
     w0 = (s0 - i0 * ds) * inv_ds
     energy = 0.0
     f = s
     for c in range(vncar[i_v]):
         b = func_car_back(chain, k, c, s, i0, w0, inv_ds)[0]
-        sw = func_wrap(0.5 * (f + b), length, tk[k, 5], closed)
-        i = func_interval(sw, inv_ds, tk[k, 3])
+        sw = func_wrap(0.5 * (f + b), length, tk[k][5], closed)
+        i = func_interval(sw, inv_ds, tk[k][3])
         w = (sw - i * ds) * inv_ds
-        y = func_hermite(sc[k, i][SC_Y], sc[k, i][SC_TY], sc[k, i + 1][SC_Y],
-                         sc[k, i + 1][SC_TY], w, ds)
-        energy += vmass[i_v, c] * (0.5 * v * v + gravity * y)
+        row = func_row(k, chain.shape[1], i)
+        y = func_hermite(sc[row][SC_Y], sc[row][SC_TY], sc[row + 1][SC_Y],
+                         sc[row + 1][SC_TY], w, ds)
+        energy += vmass[i_v][c] * (0.5 * v * v + gravity * y)
         f = b - car[c, 1]
     return energy
 
@@ -343,13 +364,13 @@ def func_gforces_difference(s: ti.f64, v: ti.f64, i_v: ti.i32, k: ti.i32, geo: t
     positions over the last two steps, projected on the previous step's frame (valid from the
     third step on).
     """
-    ds = tk[k, 0]
-    length = tk[k, 1]
-    closed = tk[k, 2]
-    n = tk[k, 3]
-    gravity = vpar[i_v, VP_G]
+    ds = tk[k][0]
+    length = tk[k][1]
+    closed = tk[k][2]
+    n = tk[k][3]
+    gravity = vpar[i_v][VP_G]
     inv_g = 1.0 / gravity
-    h = vpar[i_v, VP_H]
+    h = vpar[i_v][VP_H]
     dt = cfg[CFG_DT]
     gv_max = -1e300
     gv_min = 1e300
@@ -364,19 +385,20 @@ def func_gforces_difference(s: ti.f64, v: ti.f64, i_v: ti.i32, k: ti.i32, geo: t
     if gvalid < 2:
         valid = 0.0
     f = s
-    s0 = func_wrap(s, length, tk[k, 5], closed)
-    i0 = func_interval(s0, tk[k, 4], n)
-    w0 = (s0 - i0 * ds) * tk[k, 4]
+    s0 = func_wrap(s, length, tk[k][5], closed)
+    i0 = func_interval(s0, tk[k][4], n)
+    w0 = (s0 - i0 * ds) * tk[k][4]
     for c in range(vncar[i_v]):
-        bb = func_car_back(chain, k, c, s, i0, w0, tk[k, 4])
+        bb = func_car_back(chain, k, c, s, i0, w0, tk[k][4])
         b = bb[0]
         sig = 0.5 * (f + b)
-        m = vmass[i_v, c]
-        sw = func_wrap(sig, length, tk[k, 5], closed)
-        i = func_interval(sw, tk[k, 4], n)
-        w = (sw - i * ds) * tk[k, 4]
-        y = func_hermite(sc[k, i][SC_Y], sc[k, i][SC_TY], sc[k, i + 1][SC_Y],
-                         sc[k, i + 1][SC_TY], w, ds)
+        m = vmass[i_v][c]
+        sw = func_wrap(sig, length, tk[k][5], closed)
+        i = func_interval(sw, tk[k][4], n)
+        w = (sw - i * ds) * tk[k][4]
+        row = func_row(k, chain.shape[1], i)
+        y = func_hermite(sc[row][SC_Y], sc[row][SC_TY], sc[row + 1][SC_Y],
+                         sc[row + 1][SC_TY], w, ds)
         energy += m * (0.5 * v * v + gravity * y)
         gv = 0.0
         gl = 0.0
@@ -405,9 +427,9 @@ def func_gforces_difference(s: ti.f64, v: ti.f64, i_v: ti.i32, k: ti.i32, geo: t
                     for q in ti.static(range(3)):
                         acc_v[q] = (vh[q] - gst[i_v, c_slot, 3 + q]) / dt
                     acc_v[1] += gravity
-                    sp = func_wrap(gst[i_v, c_slot, 6], length, tk[k, 5], closed)
-                    ip = func_interval(sp, tk[k, 4], n)
-                    wp = (sp - ip * ds) * tk[k, 4]
+                    sp = func_wrap(gst[i_v, c_slot, 6], length, tk[k][5], closed)
+                    ip = func_interval(sp, tk[k][4], n)
+                    wp = (sp - ip * ds) * tk[k][4]
                     tt = func_lerp_vec(geo, k, ip, wp, 3)
                     uu = func_lerp_vec(geo, k, ip, wp, 6)
                     uu = (uu - uu.dot(tt) * tt).normalized()

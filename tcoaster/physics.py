@@ -463,6 +463,14 @@ def setup(track_or_table, train: Train | None = None, params: SimParams | None =
     prep = dict(prep, chain=_chain(table, prep, lengths, car, len(train.cars)))
     state, acc = initial_state(prep, var)
     n = state.shape[0]
+    from .kernels import train as kt
+
+    # the kernel masks its row indices to ROW_BITS (kernels/train.py, func_row)
+    rows = prep["sc"].shape[0] * prep["sc"].shape[1]
+    _check(rows < kt.ROW_MASK, f"tracks: {prep['sc'].shape[0]} tracks of "
+           f"{prep['sc'].shape[1]} samples exceed the kernel's {kt.ROW_MASK} table rows; "
+           "use fewer track variants per run or a larger sample spacing")
+    _check(n < kt.ROW_MASK, f"variants: {n} exceed the kernel's {kt.ROW_MASK} per run")
     gst = np.zeros((n, MAX_CARS + 1, 7) if params.g_method == "difference" else (1, 1, 7))
     n_total = max(1, int(round(params.duration / params.dt)))
     every = max(1, int(round(params.trace_every / params.dt))) if trace else 0
@@ -532,11 +540,12 @@ def simulate(track_or_table, train: Train | None = None, params: SimParams | Non
     rows = run.chunk // run.every if run.every else 1
     chunks = []
     dummy = np.zeros((1, 1, kp.NTR))
+    sc_rows = p["sc"].reshape(-1, kp.NSC)  # [K * S] rows, the kernel's flattened layout
     step = 0
     while step < run.n_total:
         buf = np.full((n, rows, kp.NTR), np.nan) if run.every else dummy
         row0 = step // run.every if run.every else 0
-        kp.kernel_simulate(p["geo"], p["sc"], p["samp_seg"], p["chain"], p["tk"], p["seg_start"],
+        kp.kernel_simulate(p["geo"], sc_rows, p["samp_seg"], p["chain"], p["tk"], p["seg_start"],
                            p["seg_beh"], p["seg_par"], p["run_end"], p["n_seg"], run.car,
                            v["vtrack"], v["vncar"], v["vpar"], v["vmass"], run.cfg, run.chunk,
                            run.n_total, run.every, row0, run.state, run.acc, run.gst, buf)
