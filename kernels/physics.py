@@ -89,6 +89,10 @@ def kernel_simulate(geo: f64_3d, sc: vsc_1d, samp_seg: i32_2d, chain: f64_3d, tk
         a_elost = acc[i_v, AC_ELOST]
         a_nrun = acc[i_v, AC_NRUN]
         integ = ti.cast(cfg[CFG_INTEGRATOR], ti.i32)
+        total_m = 0.0  # summed in func_eval's order, so 1 / total_m is 1 / ev[6] exactly
+        for c in range(vncar[i_v]):
+            total_m += vmass[i_v][c]
+        inv_m = 1.0 / total_m
         evc = vec18(0.0)
         have_evc = 0
         lift_prev = -1.0
@@ -122,7 +126,7 @@ def kernel_simulate(geo: f64_3d, sc: vsc_1d, samp_seg: i32_2d, chain: f64_3d, tk
                         ev0 = func_eval(s, v, phase, 0.0, i_v, k, sc, samp_seg, chain, tk,
                                         seg_start, seg_beh, seg_par, n_seg, car, vncar, vpar,
                                         vmass, cfg, False)
-                    a0 = func_accel(ev0, v)
+                    a0 = func_accel(ev0, v, inv_m)
                     s1 = s
                     v1 = v
                     if integ == INT_RK4:
@@ -130,17 +134,17 @@ def kernel_simulate(geo: f64_3d, sc: vsc_1d, samp_seg: i32_2d, chain: f64_3d, tk
                         ev = func_eval(s + 0.5 * dt * v, v2, phase, 0.0, i_v, k, sc, samp_seg,
                                        chain, tk, seg_start, seg_beh, seg_par, n_seg, car, vncar,
                                        vpar, vmass, cfg, False)
-                        a2 = func_accel(ev, v2)
+                        a2 = func_accel(ev, v2, inv_m)
                         v3 = v + 0.5 * dt * a2
                         ev = func_eval(s + 0.5 * dt * v2, v3, phase, 0.0, i_v, k, sc, samp_seg,
                                        chain, tk, seg_start, seg_beh, seg_par, n_seg, car, vncar,
                                        vpar, vmass, cfg, False)
-                        a3 = func_accel(ev, v3)
+                        a3 = func_accel(ev, v3, inv_m)
                         v4 = v + dt * a3
                         ev = func_eval(s + dt * v3, v4, phase, 0.0, i_v, k, sc, samp_seg, chain,
                                        tk, seg_start, seg_beh, seg_par, n_seg, car, vncar, vpar,
                                        vmass, cfg, False)
-                        a4 = func_accel(ev, v4)
+                        a4 = func_accel(ev, v4, inv_m)
                         v1 = v + dt / 6.0 * (a0 + 2.0 * a2 + 2.0 * a3 + a4)
                         s1 = s + dt / 6.0 * (v + 2.0 * v2 + 2.0 * v3 + v4)
                     elif integ == INT_EULER:

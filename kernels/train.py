@@ -18,7 +18,13 @@ MAX_CARS = 16
 # per-sample scalars
 SC_Y, SC_TY, SC_KU, SC_KB, SC_UY, SC_BY, SC_DUT, SC_DUB, SC_DDUT, SC_DDUU, SC_DDUB = range(11)
 NSC = 11
-assert vsc_1d.dtype.n == NSC, "kernels/types.py: vsc_1d must hold NSC scalars per row"
+# The kernel's rows append what a car needs beyond the scalars (physics_prep.kernel_rows): the
+# sample's segment, where the next segment starts (m), the segment's behaviour code, and the
+# coefficients of dy/ds = TY + w (DYB + w DYC) over the interval starting at the sample
+# (the derivative of the cubic Hermite through Y, TY at both ends, in powers of w)
+SC_SEG, SC_NEXT, SC_BEH, SC_DYB, SC_DYC = range(NSC, NSC + 5)
+NSC_ROW = NSC + 5
+assert vsc_1d.dtype.n == NSC_ROW, "kernels/types.py: vsc_1d must hold NSC_ROW values per row"
 # Row indices of the flattened tables are masked to 26 bits (func_row). Taichi computes ndarray
 # addresses in 32-bit arithmetic without overflow flags, so LLVM must sign-extend every
 # `row * width + field` separately (three instructions per load); with the mask LLVM knows the
@@ -233,7 +239,7 @@ def func_eval(s: ti.f64, v: ti.f64, phase: ti.i32, a_t: ti.f64, i_v: ti.i32, k: 
         r0 = sc[row]
         r1 = sc[row + 1]
         lv = r0 + w * (r1 - r0)  # every per-sample scalar, interpolated
-        dy = func_hermite_d(r0[SC_Y], r0[SC_TY], r1[SC_Y], r1[SC_TY], w, inv_ds)
+        dy = r0[SC_TY] + w * (r0[SC_DYB] + w * r0[SC_DYC])
         ku = lv[SC_KU]
         kb = lv[SC_KB]
         uy = lv[SC_UY]
@@ -249,8 +255,12 @@ def func_eval(s: ti.f64, v: ti.f64, phase: ti.i32, a_t: ti.f64, i_v: ti.i32, k: 
         fg = -m * gravity * dy
         fd_c = fg
         fr_c = roll
-        g = func_segment(samp_seg, seg_start, n_seg, k, i, sw)
-        beh = seg_beh[k, g]
+        # the segment and its behaviour from the row; the search only past the next start
+        g = ti.cast(r0[SC_SEG], ti.i32)
+        beh = ti.cast(r0[SC_BEH], ti.i32)
+        if sw >= r0[SC_NEXT]:
+            g = func_segment(samp_seg, seg_start, n_seg, k, i, sw)
+            beh = seg_beh[k, g]
         if beh == B_BOOST:
             fd_c += seg_par[k, g, 3] * vpar[i_v][VP_BOOST]
         elif beh == B_BRAKE:
@@ -333,18 +343,22 @@ def func_energy(s: ti.f64, v: ti.f64, i_v: ti.i32, k: ti.i32, sc: ti.template(),
 
 
 @ti.func
-def func_accel(ev: ti.template(), v: ti.f64) -> ti.f64:
-    """Acceleration (m/s^2) from the forces: friction opposes motion, holds at rest."""
+def func_accel(ev: ti.template(), v: ti.f64, inv_m: ti.f64) -> ti.f64:
+    """Acceleration (m/s^2) from the forces: friction opposes motion, holds at rest.
+
+    ``inv_m`` is ``1 / ev[6]`` (the train's mass), computed once per variant: a multiply
+    instead of a division on the step's critical path.
+    """
     a = 0.0
     if v > 0.0:
-        a = (ev[0] - ev[1]) / ev[6]
+        a = (ev[0] - ev[1]) * inv_m
     elif v < 0.0:
-        a = (ev[0] + ev[1]) / ev[6]
+        a = (ev[0] + ev[1]) * inv_m
     else:
         excess = ti.max(ti.abs(ev[0]) - ev[2], 0.0)
         if ev[0] < 0.0:
             excess = -excess
-        a = excess / ev[6]
+        a = excess * inv_m
     return a
 
 

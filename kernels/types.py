@@ -10,9 +10,9 @@ i32_2d = ti.types.ndarray(dtype=ti.i32, ndim=2)
 i64_2d = ti.types.ndarray(dtype=ti.i64, ndim=2)
 u32_2d = ti.types.ndarray(dtype=ti.u32, ndim=2)
 u8_3d = ti.types.ndarray(dtype=ti.u8, ndim=3)
-# per-sample rows of the physics scalars (``tcoaster.kernels.train.NSC`` = 11 per row), every
+# per-sample rows of the physics scalars (``tcoaster.kernels.train.NSC_ROW`` = 16 per row), every
 # track's rows one after the other; read through ``tcoaster.kernels.train.func_row``
-vsc_1d = ti.types.ndarray(dtype=ti.types.vector(11, ti.f64), ndim=1)
+vsc_1d = ti.types.ndarray(dtype=ti.types.vector(16, ti.f64), ndim=1)
 # one row per track (``tk``), per variant (``vpar``, ``vmass``) of the physics kernel
 vtk_1d = ti.types.ndarray(dtype=ti.types.vector(6, ti.f64), ndim=1)
 vvp_1d = ti.types.ndarray(dtype=ti.types.vector(10, ti.f64), ndim=1)

@@ -540,7 +540,7 @@ def simulate(track_or_table, train: Train | None = None, params: SimParams | Non
     rows = run.chunk // run.every if run.every else 1
     chunks = []
     dummy = np.zeros((1, 1, kp.NTR))
-    sc_rows = p["sc"].reshape(-1, kp.NSC)  # [K * S] rows, the kernel's flattened layout
+    sc_rows = p["sc_rows"]  # [K * S] rows, the kernel's flattened layout
     step = 0
     while step < run.n_total:
         buf = np.full((n, rows, kp.NTR), np.nan) if run.every else dummy

@@ -240,13 +240,44 @@ def prepare(table: TrackTable, car_lengths: np.ndarray,
                    table.n_samples.astype(np.float64), 1.0 / table.ds, 1.0 / table.length],
                   axis=-1)
     return {
-        "geo": geo, "sc": sc, "samp_seg": np.ascontiguousarray(table.segment, dtype=np.int32),
+        "geo": geo, "sc": sc, "sc_rows": kernel_rows(sc, table), "samp_seg": np.ascontiguousarray(table.segment, dtype=np.int32),
         "back": back, "tk": np.ascontiguousarray(tk),
         "seg_start": np.ascontiguousarray(table.seg_start),
         "seg_beh": np.ascontiguousarray(table.seg_behavior, dtype=np.int32),
         "seg_par": np.ascontiguousarray(table.seg_params), "run_end": run_end,
         "n_seg": np.ascontiguousarray(table.n_segments, dtype=np.int32),
     }
+
+
+def kernel_rows(sc: np.ndarray, table: TrackTable) -> np.ndarray:
+    """The physics kernel's per-sample rows, ``[K * S, NSC_ROW]`` (track-major).
+
+    The ``NSC`` scalars of ``sc``, then the sample's segment lookup: ``SC_SEG`` (its
+    segment), ``SC_NEXT`` (where the next segment starts, m; ``inf`` after the last),
+    ``SC_BEH`` (the segment's behaviour code), all float64, so a car finds its behaviour in
+    the row it already reads (``func_eval`` searches only past ``SC_NEXT``); and ``SC_DYB``,
+    ``SC_DYC``: dy/ds of the cubic Hermite through ``(Y, TY)`` at samples ``i`` and ``i + 1``
+    is ``TY_i + w (DYB_i + w DYC_i)`` for the weight ``w`` in the interval, with
+    ``DYB = 6 d - 4 TY_i - 2 TY_{i+1}``, ``DYC = 3 (TY_i + TY_{i+1}) - 6 d``,
+    ``d = (Y_{i+1} - Y_i) / ds`` (the same polynomial as ``func_hermite_d``, in powers of w).
+    """
+    from .kernels import train as kt
+
+    k_count, s_max = sc.shape[:2]
+    rows = np.zeros((k_count, s_max, kt.NSC_ROW))
+    rows[..., :kt.NSC] = sc
+    g = np.asarray(table.segment, dtype=np.int64)[:, :s_max]
+    ng = np.asarray(table.n_segments, dtype=np.int64)[:, None]
+    kk = np.arange(k_count)[:, None]
+    nxt = np.minimum(g + 1, table.seg_start.shape[1] - 1)
+    rows[..., kt.SC_SEG] = g
+    rows[..., kt.SC_NEXT] = np.where(g + 1 < ng, table.seg_start[kk, nxt], np.inf)
+    rows[..., kt.SC_BEH] = np.asarray(table.seg_behavior)[kk, np.minimum(g, ng - 1)]
+    y, m = sc[..., kt.SC_Y], sc[..., kt.SC_TY]
+    d = (y[:, 1:] - y[:, :-1]) / np.asarray(table.ds, dtype=np.float64)[:, None]
+    rows[:, :-1, kt.SC_DYB] = 6.0 * d - 4.0 * m[:, :-1] - 2.0 * m[:, 1:]
+    rows[:, :-1, kt.SC_DYC] = 3.0 * (m[:, :-1] + m[:, 1:]) - 6.0 * d
+    return rows.reshape(k_count * s_max, kt.NSC_ROW)
 
 
 def segment_at(prep: dict, k: int, s: float) -> int:
