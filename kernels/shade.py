@@ -31,6 +31,13 @@ def func_vec3(arr: ti.template(), i):
 
 #: Floats per slot of the shading-plane buffer (:func:`kernel_planes`).
 PLANE_STRIDE = 32
+#: Slot indices are masked to 26 bits where a slot's plane vector is read or written (the host
+#: keeps the slot buffer below it). Taichi computes ndarray addresses in 32-bit arithmetic
+#: without overflow flags, so LLVM sign-extends every ``slot * 32 + field`` separately (three
+#: instructions per float); with the mask it knows the sum cannot overflow, computes
+#: ``slot * 128`` once in 64 bits and folds every field into its load.
+SLOT_BITS = 26
+SLOT_MASK = (1 << SLOT_BITS) - 1
 #: One slot of it: a 32-vector, so that a pixel reads it from one base address.
 plane_1d = ti.types.ndarray(dtype=ti.types.vector(PLANE_STRIDE, ti.f32), ndim=1)
 
@@ -116,7 +123,7 @@ def kernel_planes(vertices: f32_2d, normals: f32_2d, colors: f32_2d, indices: i3
                 for c in ti.static(range(3)):
                     pl[11 + c] = lit[c]  # in place of the normal planes
                 tri_flag[slot] = flag | 8
-            tri_plane[slot] = pl
+            tri_plane[slot & SLOT_MASK] = pl
 
 
 @ti.func
@@ -172,7 +179,7 @@ def func_pixel_color(x, y, ssaa: ti.template(), packed: ti.template(), tri_plane
             if key >= func_empty():
                 acc += func_sky(px, py, ray0, ray_dx, ray_dy, sky_zenith, sky_horizon)
             else:
-                slot = ti.cast(key - ((key >> 32) << 32), ti.i32)
+                slot = ti.cast(key & SLOT_MASK, ti.i32)  # the low word; see SLOT_MASK
                 acc += func_surface(tri_plane, slot, tri_flag[slot], px, py, eye, sun_dir,
                                     sun_intensity, ambient, fog_start, fog_scale, fog_color)
     if ti.static(ssaa > 1):

@@ -168,7 +168,10 @@ class Rasterizer:
     def _grow_slots(self, need: int) -> None:
         if need <= self._slot_cap:
             return
-        cap = max(need, 2 * self._slot_cap)
+        if need > self._shade.SLOT_MASK:
+            raise OptionError(f"mesh: {need // 2} triangles exceed the rasterizer's "
+                              f"{self._shade.SLOT_MASK // 2} per frame; use a coarser LOD")
+        cap = min(max(need, 2 * self._slot_cap), self._shade.SLOT_MASK)
         ti = self._ti
         self._tri_screen = ti.ndarray(ti.f32, shape=(cap, 12))
         self._tri_bary = ti.ndarray(ti.f32, shape=(cap, 9))
