@@ -301,10 +301,16 @@ def func_eval(s: ti.f64, v: ti.f64, phase: ti.i32, a_t: ti.f64, i_v: ti.i32, k: 
             glo_max = aglo if aglo > glo_max else glo_max
             if gv < 0.0:
                 neg = 1.0
-            if c == 0:
-                gv0 = (v2 * ku + gravity * uy) * inv_g
-                gl0 = (v2 * kb + gravity * by) * inv_g
-                glo0 = (a_t + gravity * ty) * inv_g
+    if ti.static(with_g):
+        # the first car's g at the track, from its row again (once, instead of a select per
+        # car in the loop; the same interpolation, the same bits)
+        row = func_row(k, n_rows, ci[0])
+        r0 = sc[row]
+        lv = r0 + cw[0] * (sc[row + 1] - r0)
+        v2 = v * v
+        gv0 = (v2 * lv[SC_KU] + gravity * lv[SC_UY]) * inv_g
+        gl0 = (v2 * lv[SC_KB] + gravity * lv[SC_BY]) * inv_g
+        glo0 = (a_t + gravity * lv[SC_TY]) * inv_g
     f_res += 0.5 * cfg[CFG_RHO] * vpar[i_v][VP_CDA] * v * v
     return vec18(f_drive, f_res, f_stat, lift_vmin, n_station, b, total_m, f_grav, gv_max,
                  gv_min, gl_max, glo_max, neg, g_front, gv0, gl0, glo0, 1.0)
