@@ -527,3 +527,63 @@ def test_train_must_start_on_an_open_track(position, needle):
         simulate(track, Train(), SimParams(initial_position=position, duration=1.0))
     ok = simulate(track, Train(), SimParams(initial_position=11.2, duration=1.0)).summary(0)
     assert ok["end_state"] in ("stalled", "timeout")  # on the track, at rest on the level
+
+
+# -- the kernel's row table (physics_prep.kernel_rows) ---------------------------------------
+
+def test_kernel_rows_hold_the_segment_lookup_and_the_height_derivative():
+    from tcoaster.kernels import train as kt
+    from tcoaster.physics_prep import kernel_rows, prepare, segment_at
+
+    rng = np.random.default_rng(5)
+    tab = build_table([behaviour_track(rng), circle(9.0)], ds=0.07)
+    prep = prepare(tab, np.array([2.0]))
+    rows = kernel_rows(prep["sc"], tab).reshape(prep["sc"].shape[:2] + (kt.NSC_ROW,))
+    for k in range(2):
+        n, ds = int(tab.n_samples[k]), float(tab.ds[k])
+        sc, r = prep["sc"][k], rows[k]
+        np.testing.assert_array_equal(r[:n, :kt.NSC], sc[:n])
+        # segment, next start and behaviour agree with the host's segment search
+        for i in rng.integers(0, n - 1, 40):
+            for w in (0.0, 0.37, 0.999):
+                s = (i + w) * ds
+                g = int(r[i, kt.SC_SEG])
+                if s < r[i, kt.SC_NEXT]:
+                    assert g == segment_at(prep, k, s)
+                    assert int(r[i, kt.SC_BEH]) == int(tab.seg_behavior[k, g])
+        # dy/ds = TY + w (DYB + w DYC) is the Hermite derivative of the same samples
+        i = np.arange(n - 1)
+        w = rng.uniform(0, 1, n - 1)
+        y0, m0, y1, m1 = sc[i, kt.SC_Y], sc[i, kt.SC_TY], sc[i + 1, kt.SC_Y], sc[i + 1, kt.SC_TY]
+        hermite = ((6 * w * w - 6 * w) * (y0 - y1) / ds + (3 * w * w - 4 * w + 1) * m0
+                   + (3 * w * w - 2 * w) * m1)
+        poly = m0 + w * (r[i, kt.SC_DYB] + w * r[i, kt.SC_DYC])
+        np.testing.assert_allclose(poly, hermite, rtol=0, atol=1e-12)
+
+
+def test_segments_shorter_than_a_sample_interval_agree_with_the_reference():
+    """A 2 cm boost and a 3 cm brake between 5 cm samples: the kernel's row lookup must fall
+    back to the segment search exactly where the NumPy reference's search finds them."""
+    pts = [(0, 5, 0), (0, 5, -12), (0, 5, -12.02), (0, 5, -20), (0, 5, -20.03), (0, 5, -40)]
+    behs = [Behavior(), Behavior("boost", force=4e5), Behavior(),
+            Behavior("brake", friction=30.0, max_speed=0.5), Behavior()]
+    tab = build_table(polyline(pts, behs), ds=0.05)
+    assert (np.diff(tab.seg_start[0, :6]) < 0.05).sum() == 2
+    var = Variants(initial_speed=np.linspace(2.0, 6.0, 9), n_cars=[1, 2, 3] * 3)
+    params = SimParams(initial_position=8.0, rolling=0.0, drag=0.0)
+    a = simulate(tab, Train.uniform(3, length=1.0), params, var, duration=6.0)
+    b = simulate_numpy(tab, Train.uniform(3, length=1.0), params, var, duration=6.0)
+    assert_close(a, b, 1e-9)
+    # the boost acted (faster than the initial speed) and the brake too (lost energy)
+    assert (a.max_speed_mps > var.initial_speed + 0.5).all()
+    assert (a.energy_lost_j > 0).all()
+
+
+def test_tables_beyond_the_kernels_row_limit_are_refused(monkeypatch):
+    from tcoaster.kernels import train as kt
+
+    monkeypatch.setattr(kt, "ROW_MASK", 300)  # the host check reads it; 20 m at 5 cm: 401 rows
+    with pytest.raises(OptionError, match="tracks: 1 tracks of 401 samples exceed"):
+        simulate(polyline([(0, 5, 0), (0, 5, -20)]), one_car(), SimParams(initial_speed=2.0,
+                                                                          initial_position=2.0),
+                 duration=0.1)
