@@ -239,9 +239,12 @@ def kernel_simulate(geo: f64_3d, sc: vsc_1d, samp_seg: i32_2d, chain: f64_3d, tk
                 if constrained == 0:
                     a_t = (v - v_old) / dt
                 a_dist += ti.abs(s - s_old)
-                a_vmax = ti.max(a_vmax, ti.abs(v))
+                av = ti.abs(v)
+                # comparisons, not ti.max/ti.min (NaN-preserving, three instructions each on
+                # x86): nothing here is NaN
+                a_vmax = av if av > a_vmax else a_vmax
                 if phase == PH_RUNNING:
-                    a_vmin = ti.min(a_vmin, ti.abs(v))
+                    a_vmin = av if av < a_vmin else a_vmin
                     a_nrun += 1.0
                 if event != END_RAN_OFF:
                     if need_g == 1 and not diff:
@@ -267,10 +270,10 @@ def kernel_simulate(geo: f64_3d, sc: vsc_1d, samp_seg: i32_2d, chain: f64_3d, tk
                             gf[8 + q] = gd[q]
                     gvalid = ti.min(gvalid + 1, 2)
                     if gf[17] > 0.5:
-                        a_gvmax = ti.max(a_gvmax, gf[8])
-                        a_gvmin = ti.min(a_gvmin, gf[9])
-                        a_glat = ti.max(a_glat, gf[10])
-                        a_glong = ti.max(a_glong, gf[11])
+                        a_gvmax = gf[8] if gf[8] > a_gvmax else a_gvmax
+                        a_gvmin = gf[9] if gf[9] < a_gvmin else a_gvmin
+                        a_glat = gf[10] if gf[10] > a_glat else a_glat
+                        a_glong = gf[11] if gf[11] > a_glong else a_glong
                         a_air += gf[12] * dt
                         gv0 = gf[14]
                         gl0 = gf[15]
