@@ -381,3 +381,19 @@ def test_no_recompile_and_buffers_grow():
             *random_scene(rng, 50), look_at((0, 2, 3), (0, 1, -10)),
             perspective(60.0, 56 / 24, 0.1, 100.0))
     assert kernels_compiled() == before
+
+
+def test_frames_beyond_the_slot_limit_are_refused(monkeypatch):
+    from tcoaster.kernels import shade
+
+    # the host check reads the limit at run time (the kernels mask slot indices to 26 bits)
+    monkeypatch.setattr(shade, "SLOT_MASK", 5000)
+    r = Rasterizer(32, 32)
+    view = look_at((0.0, 0.0, 0.0), (0.0, 0.0, -1.0))
+    proj = perspective(60.0, 1.0, 0.1, 100.0)
+    tris = [[(x, 0.0, -5.0), (x + 0.1, 0.0, -5.0), (x, 0.1, -5.0)] for x in range(3000)]
+    with pytest.raises(OptionError, match="mesh: 3000 triangles exceed the rasterizer's 2500"):
+        r.render(*mesh(tris), view, proj, **flat())
+    # within the limit the same rasterizer still draws
+    img = r.render(*mesh(tris[:100]), view, proj, **flat())
+    assert img.shape == (32, 32, 3)
