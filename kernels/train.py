@@ -97,14 +97,6 @@ def func_lerp(a: ti.template(), k: ti.i32, i: ti.i32, w: ti.f64, f: ti.i32) -> t
 
 
 @ti.func
-def func_hermite_d(y0: ti.f64, m0: ti.f64, y1: ti.f64, m1: ti.f64, w: ti.f64,
-                   inv_ds: ti.f64) -> ti.f64:
-    """Derivative d/ds of the cubic Hermite through (y0, slope m0) and (y1, slope m1)."""
-    return ((6.0 * w * w - 6.0 * w) * (y0 - y1) * inv_ds + (3.0 * w * w - 4.0 * w + 1.0) * m0
-            + (3.0 * w * w - 2.0 * w) * m1)
-
-
-@ti.func
 def func_hermite(y0: ti.f64, m0: ti.f64, y1: ti.f64, m1: ti.f64, w: ti.f64,
                  ds: ti.f64) -> ti.f64:
     """Value of the cubic Hermite through (y0, slope m0) and (y1, slope m1)."""

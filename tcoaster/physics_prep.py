@@ -259,7 +259,8 @@ def kernel_rows(sc: np.ndarray, table: TrackTable) -> np.ndarray:
     ``SC_DYC``: dy/ds of the cubic Hermite through ``(Y, TY)`` at samples ``i`` and ``i + 1``
     is ``TY_i + w (DYB_i + w DYC_i)`` for the weight ``w`` in the interval, with
     ``DYB = 6 d - 4 TY_i - 2 TY_{i+1}``, ``DYC = 3 (TY_i + TY_{i+1}) - 6 d``,
-    ``d = (Y_{i+1} - Y_i) / ds`` (the same polynomial as ``func_hermite_d``, in powers of w).
+    ``d = (Y_{i+1} - Y_i) / ds`` (the derivative of ``kernels.train.func_hermite``, in powers
+    of w; the NumPy reference keeps the Hermite form).
     """
     from .kernels import train as kt
 
