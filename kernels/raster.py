@@ -252,10 +252,18 @@ def kernel_raster_big(tri_screen: f32_2d, tri_bbox: i32_2d, big_list: i32_1d,
     for tile in range(n_tx * n_ty):
         rx0 = (tile % n_tx) * tile_size
         ry0 = (tile // n_tx) * tile_size
+        rx1 = ti.min(rx0 + tile_size, width) - 1
+        ry1 = ti.min(ry0 + tile_size, height) - 1
         for k in range(big_count[0]):
-            func_raster_rect(tri_screen, tri_bbox, big_list[k], rx0, ry0,
-                             ti.min(rx0 + tile_size, width) - 1,
-                             ti.min(ry0 + tile_size, height) - 1, packed, False)
+            slot = big_list[k]
+            # the part of the triangle's box in this tile; skip it when one edge has all of it
+            # outside (a thin triangle's box holds many such tiles; coverage is unchanged)
+            x0 = ti.max(tri_bbox[slot, 0], rx0)
+            y0 = ti.max(tri_bbox[slot, 1], ry0)
+            x1 = ti.min(tri_bbox[slot, 2], rx1)
+            y1 = ti.min(tri_bbox[slot, 3], ry1)
+            if x0 <= x1 and y0 <= y1 and func_tile_overlap(tri_screen, slot, x0, y0, x1, y1):
+                func_raster_rect(tri_screen, tri_bbox, slot, rx0, ry0, rx1, ry1, packed, False)
     big_count[0] = 0  # runs after the parallel loop (a separate serial task)
 
 
