@@ -4,8 +4,8 @@ Writes the clipped-triangle slot buffer described in :mod:`tcoaster.kernels.rast
 """
 import taichi as ti
 
-from .raster import func_edge64, func_f
-from .types import f32_2d, i32_1d, i32_2d
+from .raster import INDEX_MASK, func_edge64, func_f
+from .types import f32_2d, i32_1d, i32_2d, vf3_1d, vf4_1d, vi3_1d
 
 @ti.func
 def func_load_vertex(clip_pos: ti.template(), vi, k: ti.template()):
@@ -13,14 +13,15 @@ def func_load_vertex(clip_pos: ti.template(), vi, k: ti.template()):
     on the source triangle, as a 7-vector that clipping interpolates as a whole."""
     one = func_f(1.0)
     zero = func_f(0.0)
-    return ti.Vector([clip_pos[vi, 0], clip_pos[vi, 1], clip_pos[vi, 2], clip_pos[vi, 3],
+    p = clip_pos[vi & INDEX_MASK]
+    return ti.Vector([p[0], p[1], p[2], p[3],
                       one if k == 0 else zero, one if k == 1 else zero, one if k == 2 else zero],
                      dt=ti.f32)
 
 
 @ti.func
 def func_vec4(arr: ti.template(), i):
-    return ti.Vector([arr[i, 0], arr[i, 1], arr[i, 2], arr[i, 3]], dt=ti.f32)
+    return arr[i & INDEX_MASK]
 
 
 @ti.func
@@ -84,15 +85,14 @@ def func_emit(slot, sa, sb, sc, a, b, c, clipped, width, height, cull_backfaces,
         cx = sc[0]
         cy = sc[1]
         cz = sc[2]
-        # the same exact float64 area as the raster pass sees (its sign is the orientation)
-        area = func_edge64(ax, ay, bx, by, ti.cast(cx, ti.f64), ti.cast(cy, ti.f64))
-        # y points down on the screen: a counter-clockwise (front) triangle has area < 0 here
-        back = area > 0.0
         big = func_f(1e30)
         finite = ti.abs(ax) < big and ti.abs(bx) < big and ti.abs(cx) < big \
             and ti.abs(ay) < big and ti.abs(by) < big and ti.abs(cy) < big
         beyond_far = az > one and bz > one and cz > one
-        if finite and area != 0.0 and not beyond_far and not (cull_backfaces != 0 and back):
+        if finite and not beyond_far:
+            # the box first: most triangles of a ride lie beside the screen, and an empty box
+            # skips the float64 area (every test must pass for a slot to be drawn, so the
+            # order does not change which ones are)
             lo = func_f(-1.0)
             x0 = ti.cast(ti.ceil(ti.min(ti.max(ti.min(ax, bx, cx) - half, lo), wf)), ti.i32)
             x1 = ti.cast(ti.floor(ti.min(ti.max(ti.max(ax, bx, cx) - half, lo), wf)), ti.i32)
@@ -102,7 +102,13 @@ def func_emit(slot, sa, sb, sc, a, b, c, clipped, width, height, cull_backfaces,
             y0 = ti.max(y0, 0)
             x1 = ti.min(x1, width - 1)
             y1 = ti.min(y1, height - 1)
+            # the same exact float64 area as the raster pass sees (its sign is the orientation)
+            area = 0.0
             if x0 <= x1 and y0 <= y1:
+                area = func_edge64(ax, ay, bx, by, ti.cast(cx, ti.f64), ti.cast(cy, ti.f64))
+            # y points down on the screen: a counter-clockwise (front) triangle has area < 0
+            back = area > 0.0
+            if area != 0.0 and not (cull_backfaces != 0 and back):
                 flag = 1
                 kb = 1
                 kc = 2
@@ -124,8 +130,8 @@ def func_emit(slot, sa, sb, sc, a, b, c, clipped, width, height, cull_backfaces,
 
 
 @ti.kernel
-def kernel_transform(vertices: f32_2d, view_proj: f32_2d, n_vertices: ti.i32, width: ti.i32,
-                     height: ti.i32, clip_pos: f32_2d, screen_pos: f32_2d):
+def kernel_transform(vertices: vf3_1d, view_proj: f32_2d, n_vertices: ti.i32, width: ti.i32,
+                     height: ti.i32, clip_pos: vf4_1d, screen_pos: vf4_1d):
     """World -> clip space and screen once per vertex (pass 1 of a frame).
 
     Parameters
@@ -138,21 +144,22 @@ def kernel_transform(vertices: f32_2d, view_proj: f32_2d, n_vertices: ti.i32, wi
         ``[vi, 3] = -1`` for a vertex behind the near plane (:func:`kernel_clip` counts the
         corners in front from it and reads ``clip_pos`` only for triangles that need cutting).
     """
-    for vi in range(n_vertices):
+    for vi0 in range(n_vertices):
+        vi = vi0 & INDEX_MASK  # see INDEX_MASK
         m = ti.Matrix.zero(ti.f32, 4, 4)
         for r, s in ti.static(ti.ndrange(4, 4)):
             m[r, s] = view_proj[r, s]
-        c = m @ ti.Vector([vertices[vi, 0], vertices[vi, 1], vertices[vi, 2], func_f(1.0)])
+        p = vertices[vi]
+        c = m @ ti.Vector([p[0], p[1], p[2], func_f(1.0)])
         sv = func_project(c, ti.cast(width, ti.f32), ti.cast(height, ti.f32))
         if func_near(c) < func_f(0.0):
             sv[3] = func_f(-1.0)  # behind the near plane: kernel_clip counts it from here
-        for r in ti.static(range(4)):
-            clip_pos[vi, r] = c[r]
-            screen_pos[vi, r] = sv[r]
+        clip_pos[vi] = c
+        screen_pos[vi] = sv
 
 
 @ti.kernel
-def kernel_clip(clip_pos: f32_2d, screen_pos: f32_2d, indices: i32_2d, n_vertices: ti.i32,
+def kernel_clip(clip_pos: vf4_1d, screen_pos: vf4_1d, indices: vi3_1d, n_vertices: ti.i32,
                 n_triangles: ti.i32, width: ti.i32, height: ti.i32, cull_backfaces: ti.i32,
                 tri_screen: f32_2d, tri_bary: f32_2d, tri_flag: i32_1d, tri_bbox: i32_2d):
     """Near-plane clip, cull and project every triangle to the screen (pass 2 of a frame).
@@ -166,9 +173,10 @@ def kernel_clip(clip_pos: f32_2d, screen_pos: f32_2d, indices: i32_2d, n_vertice
     for i_t in range(n_triangles):
         tri_flag[2 * i_t] = 0
         tri_flag[2 * i_t + 1] = 0
-        i0 = indices[i_t, 0]
-        i1 = indices[i_t, 1]
-        i2 = indices[i_t, 2]
+        tri = indices[i_t & INDEX_MASK]
+        i0 = tri[0]
+        i1 = tri[1]
+        i2 = tri[2]
         if 0 <= ti.min(i0, i1, i2) and ti.max(i0, i1, i2) < n_vertices:
             s0 = func_vec4(screen_pos, i0)
             s1 = func_vec4(screen_pos, i1)

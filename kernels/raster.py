@@ -45,6 +45,13 @@ import taichi as ti
 from .types import f32_2d, i32_1d, i32_2d, i64_2d
 
 vec3f = ti.types.vector(3, ti.f32)
+#: Row indices (vertices, triangles, slots) are masked to 26 bits where a kernel reads or writes
+#: a whole row. Taichi computes ndarray addresses in 32-bit arithmetic without overflow flags,
+#: so LLVM sign-extends every ``row * width + field`` separately (three instructions per
+#: value); with the mask it knows the sum cannot overflow, computes ``row * width`` once in 64
+#: bits and folds each field into its load. The host keeps every count below it.
+INDEX_BITS = 26
+INDEX_MASK = (1 << INDEX_BITS) - 1
 
 
 @ti.func

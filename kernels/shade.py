@@ -4,8 +4,8 @@ Reads the visibility buffer and slot buffer described in :mod:`tcoaster.kernels.
 """
 import taichi as ti
 
-from .raster import func_empty, func_f, vec3f
-from .types import f32_2d, i32_1d, i32_2d, i64_2d, u8_3d, u32_2d
+from .raster import INDEX_MASK, func_empty, func_f, vec3f
+from .types import f32_2d, i32_1d, i32_2d, i64_2d, u8_3d, u32_2d, vf3_1d, vi3_1d
 
 @ti.func
 def func_sky(px, py, ray0, ray_dx, ray_dy, sky_zenith, sky_horizon):
@@ -26,24 +26,20 @@ def func_sky(px, py, ray0, ray_dx, ray_dy, sky_zenith, sky_horizon):
 
 @ti.func
 def func_vec3(arr: ti.template(), i):
-    return ti.Vector([arr[i, 0], arr[i, 1], arr[i, 2]], dt=ti.f32)
+    return arr[i & INDEX_MASK]
 
 
 #: Floats per slot of the shading-plane buffer (:func:`kernel_planes`).
 PLANE_STRIDE = 32
-#: Slot indices are masked to 26 bits where a slot's plane vector is read or written (the host
-#: keeps the slot buffer below it). Taichi computes ndarray addresses in 32-bit arithmetic
-#: without overflow flags, so LLVM sign-extends every ``slot * 32 + field`` separately (three
-#: instructions per float); with the mask it knows the sum cannot overflow, computes
-#: ``slot * 128`` once in 64 bits and folds every field into its load.
-SLOT_BITS = 26
-SLOT_MASK = (1 << SLOT_BITS) - 1
+#: Slot indices are masked where a slot's plane vector is read or written (the host keeps the
+#: slot buffer below it): see :data:`tcoaster.kernels.raster.INDEX_MASK`.
+SLOT_MASK = INDEX_MASK
 #: One slot of it: a 32-vector, so that a pixel reads it from one base address.
 plane_1d = ti.types.ndarray(dtype=ti.types.vector(PLANE_STRIDE, ti.f32), ndim=1)
 
 
 @ti.kernel
-def kernel_planes(vertices: f32_2d, normals: f32_2d, colors: f32_2d, indices: i32_2d,
+def kernel_planes(vertices: vf3_1d, normals: vf3_1d, colors: vf3_1d, indices: vi3_1d,
                   tri_screen: f32_2d, tri_bary: f32_2d, tri_flag: i32_1d, tri_bbox: i32_2d,
                   n_slots: ti.i32, sun_dir: vec3f, sun_intensity: ti.f32, ambient: ti.f32,
                   tri_plane: plane_1d):
@@ -58,7 +54,7 @@ def kernel_planes(vertices: f32_2d, normals: f32_2d, colors: f32_2d, indices: i3
         flag = tri_flag[slot]
         if flag != 0:
             i_t = slot // 2
-            vi = ti.Vector([indices[i_t, 0], indices[i_t, 1], indices[i_t, 2]])
+            vi = indices[i_t & INDEX_MASK]
             # attributes (x/w, n/w, c/w, 1/w) of the slot's three screen corners
             q = ti.Matrix.zero(ti.f32, 3, 10)
             flip = func_f(1.0)

@@ -17,3 +17,9 @@ vsc_1d = ti.types.ndarray(dtype=ti.types.vector(16, ti.f64), ndim=1)
 vtk_1d = ti.types.ndarray(dtype=ti.types.vector(6, ti.f64), ndim=1)
 vvp_1d = ti.types.ndarray(dtype=ti.types.vector(10, ti.f64), ndim=1)
 vms_1d = ti.types.ndarray(dtype=ti.types.vector(16, ti.f64), ndim=1)
+# rasterizer rows: vertex positions, normals, colours (3 float32), clip and screen positions
+# (4 float32), triangle vertex indices (3 int32); read with masked row indices
+# (``tcoaster.kernels.raster.INDEX_MASK``)
+vf3_1d = ti.types.ndarray(dtype=ti.types.vector(3, ti.f32), ndim=1)
+vf4_1d = ti.types.ndarray(dtype=ti.types.vector(4, ti.f32), ndim=1)
+vi3_1d = ti.types.ndarray(dtype=ti.types.vector(3, ti.i32), ndim=1)

@@ -157,8 +157,8 @@ class Rasterizer:
         self._slot_cap = 0
         self._bin_cap = 0
         self._vertex_cap = 1024
-        self._clip_pos = ti.ndarray(ti.f32, shape=(self._vertex_cap, 4))
-        self._screen_pos = ti.ndarray(ti.f32, shape=(self._vertex_cap, 4))
+        self._clip_pos = ti.Vector.ndarray(4, ti.f32, shape=(self._vertex_cap,))
+        self._screen_pos = ti.Vector.ndarray(4, ti.f32, shape=(self._vertex_cap,))
         self._grow_slots(1024)
         self._grow_bins(4096)
         #: Slots (2 per input triangle) and tile-bin entries of the last frame.
@@ -287,9 +287,13 @@ class Rasterizer:
         sw, sh = self.width * self.ssaa, self.height * self.ssaa
         f32 = np.float32
         if vertices.shape[0] > self._vertex_cap:
+            if vertices.shape[0] > self._raster.INDEX_MASK:  # the kernels mask row indices
+                raise OptionError(f"mesh: {vertices.shape[0]} vertices exceed the "
+                                  f"rasterizer's {self._raster.INDEX_MASK} per frame")
             self._vertex_cap = max(vertices.shape[0], 2 * self._vertex_cap)
-            self._clip_pos = self._ti.ndarray(self._ti.f32, shape=(self._vertex_cap, 4))
-            self._screen_pos = self._ti.ndarray(self._ti.f32, shape=(self._vertex_cap, 4))
+            ti = self._ti
+            self._clip_pos = ti.Vector.ndarray(4, ti.f32, shape=(self._vertex_cap,))
+            self._screen_pos = ti.Vector.ndarray(4, ti.f32, shape=(self._vertex_cap,))
         kc.kernel_transform(vertices, view_proj.astype(f32), vertices.shape[0], sw, sh,
                             self._clip_pos, self._screen_pos)
         kc.kernel_clip(self._clip_pos, self._screen_pos, indices, vertices.shape[0], n_tris, sw,
