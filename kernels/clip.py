@@ -219,23 +219,18 @@ def func_clip_emit(i_t, p0, p1, p2, n_in, width, height, cull_backfaces,
     q2 = a2
     q3 = a2
     n_q = 3
-    if n_in == 1:
-        for _ in ti.static(range(2)):  # rotate the inside corner to a0
-            if func_near(a0) < zero:
+    if n_in > 0:  # rotate the lone inside corner to a0, or the lone outside corner to a2
+        for _ in ti.static(range(2)):
+            if (n_in == 1 and func_near(a0) < zero) or (n_in == 2 and func_near(a2) >= zero):
                 tmp = a0
                 a0 = a1
                 a1 = a2
                 a2 = tmp
+    if n_in == 1:
         q0 = a0
         q1 = func_cut(a0, a1)
         q2 = func_cut(a0, a2)
     elif n_in == 2:
-        for _ in ti.static(range(2)):  # rotate the outside corner to a2
-            if func_near(a2) >= zero:
-                tmp = a0
-                a0 = a1
-                a1 = a2
-                a2 = tmp
         q0 = a0
         q1 = a1
         q2 = func_cut(a1, a2)
