@@ -54,6 +54,31 @@ INDEX_BITS = 26
 INDEX_MASK = (1 << INDEX_BITS) - 1
 
 
+#: Taichi's CPU backend runs a parallel loop of ``n`` iterations as one contiguous chunk per
+#: thread, but never as chunks under 512 iterations (measured: 720 iterations ran as 0-511
+#: and 512-719 on two threads). Loops over few, unevenly costly items (image rows, screen
+#: tiles) therefore run ``func_split_count`` iterations and map each to an item with
+#: :func:`func_split_item`, so that every thread's chunk holds items spread over the screen.
+SPLIT_MIN = 512
+
+
+@ti.func
+def func_split_count(n_items, n_threads):
+    """Iterations of a loop over ``n_items`` spread over ``n_threads`` chunks
+    (:data:`SPLIT_MIN`): at least ``SPLIT_MIN n_threads``, a multiple of ``n_threads``."""
+    n = ti.max(n_items, SPLIT_MIN * n_threads)
+    return (n + n_threads - 1) // n_threads * n_threads
+
+
+@ti.func
+def func_split_item(i, n_iter, n_threads):
+    """The item of iteration ``i`` of :func:`func_split_count`'s ``n_iter``: chunk ``k`` of
+    the threads' contiguous chunks gets items ``k, k + n_threads, k + 2 n_threads, ...``
+    (items at or past the real count are skipped by the caller)."""
+    chunk = n_iter // n_threads
+    return (i % chunk) * n_threads + i // chunk
+
+
 @ti.func
 def func_f(x):
     """A float32 constant (literals are f64 under the runtime's default_fp)."""
@@ -249,14 +274,19 @@ def kernel_raster_atomic(tri_screen: f32_2d, tri_flag: i32_1d, tri_bbox: i32_2d,
 
 @ti.kernel
 def kernel_raster_big(tri_screen: f32_2d, tri_bbox: i32_2d, big_list: i32_1d,
-                      big_count: i32_1d, tile_size: ti.i32, packed: i64_2d):
-    """Design A, pass 4: the big triangles, one thread per screen tile (it owns its pixels);
-    then empties the list for the next frame."""
+                      big_count: i32_1d, tile_size: ti.i32, n_threads: ti.i32, packed: i64_2d):
+    """Design A, pass 4: the big triangles, one thread per screen tile (it owns its pixels;
+    tiles spread over the CPU threads, :data:`SPLIT_MIN`); then empties the list for the
+    next frame."""
     height = packed.shape[0]
     width = packed.shape[1]
     n_tx = (width + tile_size - 1) // tile_size
     n_ty = (height + tile_size - 1) // tile_size
-    for tile in range(n_tx * n_ty):
+    n_iter = func_split_count(n_tx * n_ty, n_threads)
+    for it in range(n_iter):
+        tile = func_split_item(it, n_iter, n_threads)
+        if tile >= n_tx * n_ty:
+            continue
         rx0 = (tile % n_tx) * tile_size
         ry0 = (tile // n_tx) * tile_size
         rx1 = ti.min(rx0 + tile_size, width) - 1
@@ -345,14 +375,20 @@ def kernel_bin_fill(tri_screen: f32_2d, tri_flag: i32_1d, tri_bbox: i32_2d, n_sl
 
 @ti.kernel
 def kernel_raster_tiles(tri_screen: f32_2d, tri_bbox: i32_2d, bins: i32_1d, tile_offset: i32_1d,
-                        tile_count: i32_1d, tile_size: ti.i32, packed: i64_2d):
+                        tile_count: i32_1d, tile_size: ti.i32, n_threads: ti.i32,
+                        packed: i64_2d):
     """Design B, pass 5: one thread per tile rasterizes its bin with plain compare-and-store
-    (it owns the samples: no atomics)."""
+    (it owns the samples: no atomics; tiles spread over the CPU threads,
+    :data:`SPLIT_MIN`)."""
     height = packed.shape[0]
     width = packed.shape[1]
     n_tx = (width + tile_size - 1) // tile_size
     n_ty = (height + tile_size - 1) // tile_size
-    for tile in range(n_tx * n_ty):
+    n_iter = func_split_count(n_tx * n_ty, n_threads)
+    for it in range(n_iter):
+        tile = func_split_item(it, n_iter, n_threads)
+        if tile >= n_tx * n_ty:
+            continue
         rx0 = (tile % n_tx) * tile_size
         ry0 = (tile // n_tx) * tile_size
         rx1 = ti.min(rx0 + tile_size, width) - 1

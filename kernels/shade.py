@@ -4,7 +4,7 @@ Reads the visibility buffer and slot buffer described in :mod:`tcoaster.kernels.
 """
 import taichi as ti
 
-from .raster import INDEX_MASK, func_empty, func_f, vec3f
+from .raster import INDEX_MASK, func_empty, func_f, func_split_count, func_split_item, vec3f
 from .types import f32_2d, i32_1d, i32_2d, i64_2d, u8_3d, u32_2d, vf3_1d, vi3_1d
 
 @ti.func
@@ -209,7 +209,7 @@ def kernel_shade(packed: i64_2d, tri_plane: plane_1d, tri_flag: i32_1d, ssaa: ti
                  eye: vec3f, sun_dir: vec3f, sun_intensity: ti.f32, ambient: ti.f32,
                  fog_start: ti.f32, fog_scale: ti.f32, fog_color: vec3f, ray0: vec3f,
                  ray_dx: vec3f, ray_dy: vec3f, sky_zenith: vec3f, sky_horizon: vec3f,
-                 image: u8_3d):
+                 n_threads: ti.i32, image: u8_3d):
     """Last pass of both designs: shade the visible surface of every sample and box-filter
     ``ssaa x ssaa`` samples into one RGB pixel of ``image[H, W, 3]`` uint8 (``packed`` is
     ``[H ssaa, W ssaa]``). ``ssaa`` is a compile-time constant: one instance per factor.
@@ -220,7 +220,13 @@ def kernel_shade(packed: i64_2d, tri_plane: plane_1d, tri_flag: i32_1d, ssaa: ti
     clamp((distance - fog_start) fog_scale) when ``fog_scale > 0`` (1 / (end - start)).
     Uncovered samples get :func:`func_sky` (``ray*`` in sample coordinates).
     """
-    for y in range(image.shape[0]):  # rows in parallel: a 2-D ndrange costs ~2x here
+    # rows in parallel (a 2-D ndrange cost ~2x here), spread over the CPU threads
+    # (:data:`tcoaster.kernels.raster.SPLIT_MIN`)
+    n_iter = func_split_count(image.shape[0], n_threads)
+    for it in range(n_iter):
+        y = func_split_item(it, n_iter, n_threads)
+        if y >= image.shape[0]:
+            continue
         for x in range(image.shape[1]):
             col = func_pixel_color(x, y, ssaa, packed, tri_plane, tri_flag, eye, sun_dir,
                                    sun_intensity, ambient, fog_start, fog_scale, fog_color, ray0,
@@ -234,12 +240,17 @@ def kernel_shade_words(packed: i64_2d, tri_plane: plane_1d, tri_flag: i32_1d,
                        ssaa: ti.template(), eye: vec3f, sun_dir: vec3f, sun_intensity: ti.f32,
                        ambient: ti.f32, fog_start: ti.f32, fog_scale: ti.f32,
                        fog_color: vec3f, ray0: vec3f, ray_dx: vec3f, ray_dy: vec3f,
-                       sky_zenith: vec3f, sky_horizon: vec3f, image: u32_2d):
+                       sky_zenith: vec3f, sky_horizon: vec3f, n_threads: ti.i32,
+                       image: u32_2d):
     """:func:`kernel_shade` for widths divisible by 4, writing the same bytes as 32-bit words:
     ``image`` is the ``[H, W, 3]`` uint8 image viewed as ``[H, 3 W / 4]`` uint32 (little
     endian), and each thread step stores 4 pixels as 3 words (in a micro-benchmark the byte
     stores took ~1.7x as long)."""
-    for y in range(image.shape[0]):
+    n_iter = func_split_count(image.shape[0], n_threads)
+    for it in range(n_iter):
+        y = func_split_item(it, n_iter, n_threads)
+        if y >= image.shape[0]:
+            continue
         for x4 in range(image.shape[1] // 3):
             w0 = ti.u32(0)
             w1 = ti.u32(0)
@@ -263,3 +274,245 @@ def kernel_shade_words(packed: i64_2d, tri_plane: plane_1d, tri_flag: i32_1d,
             image[y, 3 * x4] = w0
             image[y, 3 * x4 + 1] = w1
             image[y, 3 * x4 + 2] = w2
+
+
+#: Pixels per step of :func:`kernel_shade_lanes` (one AVX register of float32).
+LANES = 8
+
+
+@ti.func
+def func_lane_offsets(ssaa: ti.template()):
+    """Sample x offsets (+ 0.5) of the ``LANES`` output pixels of a group, as a vector."""
+    return ti.Vector([func_f(j * ssaa + 0.5) for j in ti.static(range(LANES))], dt=ti.f32)
+
+
+@ti.func
+def func_max_lanes(a, b):
+    """``ti.max(a, b)`` for lane vectors ``a`` with ``b`` not NaN, as one compare and blend
+    (``ti.max`` adds NaN handling, two more instructions; a NaN in ``a`` gives ``b`` in both)."""
+    return ti.select(a > b, a, b)
+
+
+@ti.func
+def func_min_lanes(a, b):
+    """``ti.min(a, b)`` likewise (:func:`func_max_lanes`)."""
+    return ti.select(a < b, a, b)
+
+
+@ti.func
+def func_rsqrt_lanes(x):
+    """``ti.rsqrt(ti.max(x, 1e-30))`` of a lane vector, written as the division that
+    ``ti.rsqrt`` compiles to (Taichi 1.7 cannot build its constant for a vector)."""
+    return func_f(1.0) / ti.sqrt(func_max_lanes(x, func_f(1e-30)))
+
+
+@ti.func
+def func_plane_lanes(pl, c: ti.template(), dx, dy):
+    """:func:`func_plane` with ``dx`` a vector of lanes (``dy`` a scalar)."""
+    return pl[2 + 3 * c] + pl[3 + 3 * c] * dx + pl[4 + 3 * c] * dy
+
+
+@ti.func
+def func_sky_lanes(px, py, ray0, ray_dx, ray_dy, sky_zenith, sky_horizon):
+    """:func:`func_sky` for a vector of lanes ``px`` (one row ``py``): the three channels as
+    lane vectors (the same arithmetic, so the same values)."""
+    one = ti.Vector([func_f(1.0) for _ in ti.static(range(LANES))], dt=ti.f32)
+    t = one * func_f(0.0)
+    # (element by element: any() and all() of vectors are wrong under lane_vectors)
+    if sky_zenith[0] != sky_horizon[0] or sky_zenith[1] != sky_horizon[1] \
+            or sky_zenith[2] != sky_horizon[2]:
+        d0 = ray0[0] + px * ray_dx[0] + py * ray_dy[0]
+        d1 = ray0[1] + px * ray_dx[1] + py * ray_dy[1]
+        d2 = ray0[2] + px * ray_dx[2] + py * ray_dy[2]
+        n2 = d0 * d0 + d1 * d1 + d2 * d2
+        up = func_min_lanes(d1 * func_rsqrt_lanes(n2), func_f(1.0))
+        t = ti.select(d1 > func_f(0.0), up, t)
+    u = one - t
+    return (sky_horizon[0] * u + sky_zenith[0] * t, sky_horizon[1] * u + sky_zenith[1] * t,
+            sky_horizon[2] * u + sky_zenith[2] * t)
+
+
+@ti.func
+def func_surface_lanes(tri_plane: ti.template(), slot, flag, px, py, eye, sun_dir,
+                       sun_intensity, ambient, fog_start, fog_scale, fog_color):
+    """:func:`func_surface` for ``LANES`` samples of one slot (``px`` a vector, one row):
+    the three channels as lane vectors."""
+    pl = tri_plane[slot]
+    dx = px - pl[0]
+    dy = py - pl[1]
+    w = func_plane_lanes(pl, 9, dx, dy)
+    inv = func_f(1.0) / func_max_lanes(w, func_f(1e-30))
+    zero = dx * func_f(0.0)
+    r = zero + pl[11]
+    g = zero + pl[12]
+    b = zero + pl[13]
+    if flag & 8 == 0:
+        nx = func_plane_lanes(pl, 3, dx, dy)
+        ny = func_plane_lanes(pl, 4, dx, dy)
+        nz = func_plane_lanes(pl, 5, dx, dy)
+        rs = func_rsqrt_lanes(nx * nx + ny * ny + nz * nz)
+        nx = nx * rs
+        ny = ny * rs
+        nz = nz * rs
+        light = ambient + sun_intensity * func_max_lanes(nx * sun_dir[0] + ny * sun_dir[1]
+                                                         + nz * sun_dir[2], func_f(0.0))
+        r = func_plane_lanes(pl, 6, dx, dy) * inv * light
+        g = func_plane_lanes(pl, 7, dx, dy) * inv * light
+        b = func_plane_lanes(pl, 8, dx, dy) * inv * light
+    if fog_scale > 0:
+        qx = func_plane_lanes(pl, 0, dx, dy) - eye[0] * w
+        qy = func_plane_lanes(pl, 1, dx, dy) - eye[1] * w
+        qz = func_plane_lanes(pl, 2, dx, dy) - eye[2] * w
+        d2 = (qx * qx + qy * qy + qz * qz) * (inv * inv)
+        f = func_min_lanes(func_max_lanes((ti.sqrt(d2) - fog_start) * fog_scale, func_f(0.0)),
+                           func_f(1.0))
+        if fog_start >= func_f(0.0):
+            f = ti.select(d2 > fog_start * fog_start, f, zero)
+        u = func_f(1.0) - f
+        r = r * u + fog_color[0] * f
+        g = g * u + fog_color[1] * f
+        b = b * u + fog_color[2] * f
+    return r, g, b
+
+
+@ti.func
+def func_class(key) -> ti.i32:
+    """A sample's class for :func:`kernel_shade_lanes`: its slot, or -1 for the sky."""
+    c = -1
+    if key < func_empty():
+        c = ti.cast(key & SLOT_MASK, ti.i32)
+    return c
+
+
+#: The visibility buffer as ``[H, W / LANES]`` vectors of ``LANES`` keys (the same memory
+#: as ``[H, W]`` int64) and the image as ``[H, 3 W / 16]`` vectors of 4 uint32 words (the
+#: same memory as ``[H, W, 3]`` uint8): :func:`kernel_shade_lanes` loads and stores whole
+#: vectors. Taichi 1.7 emits aligned vector instructions for them, so the host must align the
+#: arrays to the vector size (64 and 16 bytes; a plane row to 128).
+keys_2d = ti.types.ndarray(dtype=ti.types.vector(LANES, ti.i64), ndim=2)
+quads_2d = ti.types.ndarray(dtype=ti.types.vector(4, ti.u32), ndim=2)
+
+
+@ti.func
+def func_pack_lanes(r, g, b):
+    """``LANES`` pixels (lane vectors of 0..1 channels) as their 24-bit RGB integers (the
+    bytes of :func:`func_byte`, summed in float32, which is exact, so that one float-to-int
+    conversion per pixel remains: Taichi 1.7 cannot convert whole vectors)."""
+    lo = func_f(0.0)
+    hi = func_f(1.0)
+    k255 = func_f(255.0)
+    half = func_f(0.5)
+    rgb = ti.floor(func_min_lanes(func_max_lanes(r, lo), hi) * k255 + half) \
+        + ti.floor(func_min_lanes(func_max_lanes(g, lo), hi) * k255 + half) * func_f(256.0) \
+        + ti.floor(func_min_lanes(func_max_lanes(b, lo), hi) * k255 + half) * func_f(65536.0)
+    return ti.Vector([ti.cast(ti.cast(rgb[j], ti.i32), ti.u32) for j in ti.static(range(LANES))],
+                     dt=ti.u32)
+
+
+@ti.func
+def func_shade_group(keys, y, x0, tri_plane: ti.template(), tri_flag: ti.template(), eye,
+                     sun_dir, sun_intensity, ambient, fog_start, fog_scale, fog_color, ray0,
+                     ray_dx, ray_dy, sky_zenith, sky_horizon):
+    """The 24-bit RGB integers of the ``LANES`` pixels from (x0, y) on, whose keys are
+    ``keys``: each distinct class among them (the sky, or one slot) is shaded once for all
+    lanes and kept where the lane has that class."""
+    py = ti.cast(y, ti.f32) + func_f(0.5)
+    px = func_lane_offsets(1) + ti.cast(x0, ti.f32)
+    r = px * func_f(0.0)
+    g = r
+    b = r
+    # one class in the group (most groups)? A key's class bits are its slot and bit 62, which
+    # only the empty key has (depths <= 1.0 have bits below 0x3F800000 << 32)
+    k0 = keys[0]
+    diff = (keys ^ k0) & ti.Vector([ti.i64(SLOT_MASK | (1 << 62)) for _ in ti.static(range(LANES))],
+                                   dt=ti.i64)
+    mixed = diff[1]
+    for j in ti.static(range(2, LANES)):
+        mixed |= diff[j]
+    if mixed == 0:  # no blending
+        if k0 >= func_empty():
+            r, g, b = func_sky_lanes(px, py, ray0, ray_dx, ray_dy, sky_zenith, sky_horizon)
+        else:
+            c = ti.cast(k0 & SLOT_MASK, ti.i32)
+            r, g, b = func_surface_lanes(tri_plane, c, tri_flag[c], px, py, eye, sun_dir,
+                                         sun_intensity, ambient, fog_start, fog_scale,
+                                         fog_color)
+    else:
+        cls = ti.Vector([func_class(keys[j]) for j in ti.static(range(LANES))], dt=ti.i32)
+        rem = (1 << LANES) - 1  # lanes still to shade
+        while rem != 0:
+            c = 0
+            for j in ti.static(range(LANES - 1, -1, -1)):  # the lowest such lane's class
+                if (rem >> j) & 1:
+                    c = cls[j]
+            for j in ti.static(range(LANES)):
+                if cls[j] == c:
+                    rem &= ~(1 << j)
+            cr = r
+            cg = g
+            cb = b
+            if c < 0:
+                cr, cg, cb = func_sky_lanes(px, py, ray0, ray_dx, ray_dy, sky_zenith,
+                                            sky_horizon)
+            else:
+                cr, cg, cb = func_surface_lanes(tri_plane, c, tri_flag[c], px, py, eye, sun_dir,
+                                                sun_intensity, ambient, fog_start, fog_scale,
+                                                fog_color)
+            mine = cls == c
+            r = ti.select(mine, cr, r)
+            g = ti.select(mine, cg, g)
+            b = ti.select(mine, cb, b)
+    return func_pack_lanes(r, g, b)
+
+
+@ti.kernel
+def kernel_shade_lanes(packed: keys_2d, tri_plane: plane_1d, tri_flag: i32_1d, eye: vec3f,
+                       sun_dir: vec3f, sun_intensity: ti.f32, ambient: ti.f32,
+                       fog_start: ti.f32, fog_scale: ti.f32, fog_color: vec3f, ray0: vec3f,
+                       ray_dx: vec3f, ray_dy: vec3f, sky_zenith: vec3f, sky_horizon: vec3f,
+                       n_threads: ti.i32, image: quads_2d):
+    """:func:`kernel_shade` without supersampling for widths divisible by 16, ``LANES``
+    pixels at a time with lane vectors (SIMD on the CPU:
+    :func:`tcoaster.runtime.lane_vectors`); ``packed`` and ``image`` are viewed as vectors
+    (:data:`keys_2d`, :data:`quads_2d`), two groups of ``LANES`` pixels (48 bytes, 3 words of
+    4) per step.
+
+    A group that shows one surface or only sky (~93 % of an on-ride frame) is shaded in one
+    pass, others once per class (:func:`func_shade_group`). The values per sample are those of
+    :func:`func_sky` / :func:`func_surface`."""
+    n_iter = func_split_count(image.shape[0], n_threads)  # rows spread over the threads
+    for it in range(n_iter):
+        y = func_split_item(it, n_iter, n_threads)
+        if y >= image.shape[0]:
+            continue
+        for q in range(image.shape[1] // 3):
+            px0 = func_shade_group(packed[y, 2 * q], y, 2 * q * LANES, tri_plane, tri_flag, eye,
+                                   sun_dir, sun_intensity, ambient, fog_start, fog_scale,
+                                   fog_color, ray0, ray_dx, ray_dy, sky_zenith, sky_horizon)
+            px1 = func_shade_group(packed[y, 2 * q + 1], y, (2 * q + 1) * LANES, tri_plane,
+                                   tri_flag, eye, sun_dir, sun_intensity, ambient, fog_start,
+                                   fog_scale, fog_color, ray0, ray_dx, ray_dy, sky_zenith,
+                                   sky_horizon)
+            empty = ti.Vector([func_empty() for _ in ti.static(range(LANES))], dt=ti.i64)
+            packed[y, 2 * q] = empty
+            packed[y, 2 * q + 1] = empty
+            # 16 pixels' 24 bits each, little endian, as 3 vectors of 4 words
+            for k in ti.static(range(3)):
+                quad = ti.Vector.zero(ti.u32, 4)
+                for m in ti.static(range(4)):
+                    word = ti.u32(0)
+                    for j in ti.static(range(2 * LANES)):
+                        shift = ti.static(24 * j - 32 * (4 * k + m))
+                        if ti.static(-24 < shift < 32):  # pixel j has bits in this word
+                            v = ti.u32(0)
+                            if ti.static(j < LANES):
+                                v = px0[j]
+                            else:
+                                v = px1[j - LANES]
+                            if ti.static(shift >= 0):
+                                word |= v << ti.static(shift)
+                            else:
+                                word |= v >> ti.static(-shift)
+                    quad[m] = word
+                image[y, 3 * q + k] = quad
+

@@ -67,6 +67,43 @@ def init(arch: str = "cpu", *, quiet: bool = False) -> str:
     return name
 
 
+@contextlib.contextmanager
+def lane_vectors():
+    """Compile the kernels first called inside this block with Taichi vectors kept as LLVM
+    vectors on the CPU (``real_matrix_scalarize`` off), so that 8-float vector arithmetic
+    becomes AVX instructions; elsewhere (GPUs) nothing changes.
+
+    Only kernels written for it use it (``kernel_shade_lanes``): with the option on for the
+    whole program, other kernels fail to compile in Taichi 1.7. The option is read when a
+    kernel instance is compiled, and an instance is always compiled under the same setting,
+    so the offline cache stays consistent.
+    """
+    ensure_init()
+    if _state["arch"] != "cpu":
+        yield
+        return
+    from taichi.lang import impl
+
+    cfg = impl.current_cfg()
+    before = cfg.real_matrix_scalarize
+    cfg.real_matrix_scalarize = False
+    try:
+        yield
+    finally:
+        cfg.real_matrix_scalarize = before
+
+
+def cpu_threads() -> int:
+    """Threads of Taichi's CPU backend (1 on a GPU: there the value only spreads loop items,
+    see :data:`tcoaster.kernels.raster.SPLIT_MIN`)."""
+    ensure_init()
+    if _state["arch"] != "cpu":
+        return 1
+    from taichi.lang import impl
+
+    return max(1, int(impl.current_cfg().cpu_max_num_threads))
+
+
 def ensure_init() -> str:
     """Initialize Taichi on the CPU unless :func:`init` already ran; return the arch."""
     if _state["arch"] is None:

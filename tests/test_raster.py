@@ -397,3 +397,76 @@ def test_frames_beyond_the_slot_limit_are_refused(monkeypatch):
     # within the limit the same rasterizer still draws
     img = r.render(*mesh(tris[:100]), view, proj, **flat())
     assert img.shape == (32, 32, 3)
+
+
+def simd_scene():
+    rng = np.random.default_rng(11)
+    scene = random_scene(rng, 900)
+    view = look_at((0.3, 1.5, 2.0), (0.0, 1.2, -10.0), up=(0.2, 1.0, 0.0))  # rolled: slanted
+    proj = perspective(75.0, 160 / 96, 0.1, 300.0)
+    opts = dict(fog=(4.0, 70.0, (0.7, 0.8, 0.9)), background=((0.2, 0.4, 0.9), (0.8, 0.9, 1.0)),
+                cull_backfaces=False)
+    return scene, view, proj, opts
+
+
+def test_simd_shading_matches_pixel_by_pixel(design, monkeypatch):
+    """On the CPU, widths divisible by 16 are shaded 8 pixels per step with vector
+    instructions (``kernel_shade_lanes``): groups showing one triangle, only sky, or several
+    classes (blended lane by lane) give the pixel-by-pixel kernel's colours."""
+    from tcoaster import runtime
+    from tcoaster.kernels import shade
+
+    if runtime.ensure_init() != "cpu":
+        pytest.skip("the lane-vector shading pass is the CPU's")
+    calls = []
+    lanes_kernel = shade.kernel_shade_lanes
+    monkeypatch.setattr(shade, "kernel_shade_lanes",
+                        lambda *a: (calls.append(1), lanes_kernel(*a))[1])
+    scene, view, proj, opts = simd_scene()
+    simd = Rasterizer(160, 96, design=design)
+    pixelwise = Rasterizer(160, 96, design=design)
+    pixelwise._packed_groups = None  # the pixel-by-pixel kernel on the same buffers
+    for light in (opts, dict(opts, fog=None, background=(0.1, 0.1, 0.1)), flat()):
+        a = simd.render(*scene, view, proj, **light)
+        b = pixelwise.render(*scene, view, proj, **light)
+        diff = np.abs(a.astype(int) - b).max(axis=2)
+        assert diff.max() <= 1 and (diff == 0).mean() >= 0.999
+    assert len(calls) == 3
+    # groups of 8 pixels showing sky and triangles alike occur (the blending path ran)
+    groups = covered(b).reshape(96, 20, 8)
+    assert (groups.any(axis=2) & ~groups.all(axis=2)).sum() > 50
+    # a caller's image that is not 16-byte aligned: the pixel-by-pixel kernel, same image
+    buf = np.zeros(96 * 160 * 3 + 4, np.uint8)
+    out = buf[4:].reshape(96, 160, 3)
+    c = simd.render(*scene, view, proj, **opts, out=out)
+    assert len(calls) == 3 and c is out
+    assert np.abs(c.astype(int) - simd.render(*scene, view, proj, **opts)).max() <= 1
+
+
+def test_loops_spread_over_any_thread_count(monkeypatch):
+    """Rows and tiles are dealt out to the CPU threads in strides (Taichi splits a loop
+    into one chunk per thread): the images do not depend on the thread count."""
+    from tcoaster import runtime
+
+    scene, view, proj, opts = simd_scene()
+    ref = {d: Rasterizer(160, 96, design=d, tile_size=16).render(*scene, view, proj, **opts)
+           for d in DESIGNS}
+    for n in (1, 3, 7):
+        monkeypatch.setattr(runtime, "cpu_threads", lambda n=n: n)
+        for d in DESIGNS:
+            img = Rasterizer(160, 96, design=d, tile_size=16).render(*scene, view, proj, **opts)
+            assert np.array_equal(img, ref[d])
+    assert np.array_equal(ref["atomic"], ref["tiled"])
+
+
+def test_lane_vectors_restores_the_compile_option():
+    from taichi.lang import impl
+
+    from tcoaster import runtime
+
+    runtime.ensure_init()
+    before = impl.current_cfg().real_matrix_scalarize
+    with runtime.lane_vectors():
+        inside = impl.current_cfg().real_matrix_scalarize
+    assert impl.current_cfg().real_matrix_scalarize == before
+    assert inside is (False if runtime.current_arch() == "cpu" else before)

@@ -23,6 +23,7 @@ from typing import Sequence
 
 import numpy as np
 
+from .. import runtime
 from ..errors import OptionError
 
 #: Raster designs; the first is the default (faster in benchmarks/render.py on the CPU).
@@ -136,8 +137,6 @@ class Rasterizer:
             raise OptionError(f"ssaa: expected 1, 2, 3 or 4, found {ssaa!r}")
         if int(tile_size) < 4:
             raise OptionError(f"tile_size: expected >= 4, found {tile_size!r}")
-        from .. import runtime
-
         self._ti = runtime.taichi()
         from ..kernels import clip, raster, shade
 
@@ -146,7 +145,16 @@ class Rasterizer:
         self.design, self.tile_size, self.big_pixels = design, int(tile_size), int(big_pixels)
         ti = self._ti
         sw, sh = self.width * self.ssaa, self.height * self.ssaa
-        self._packed = ti.ndarray(ti.i64, shape=(sh, sw))
+        lanes = self._shade.LANES
+        #: On the CPU without supersampling, the visibility buffer is a NumPy array (Taichi
+        #: kernels use it in place) so that the shading pass can view it as groups of LANES
+        #: keys (``kernel_shade_lanes``); elsewhere a Taichi ndarray.
+        self._packed_groups = None
+        if runtime.current_arch() == "cpu" and self.ssaa == 1 and sw % 16 == 0:
+            self._packed = _aligned_empty((sh, sw), np.int64)
+            self._packed_groups = self._packed.reshape(sh, sw // lanes, lanes)
+        else:
+            self._packed = ti.ndarray(ti.i64, shape=(sh, sw))
         self._big_count = ti.ndarray(ti.i32, shape=(1,))
         raster.kernel_clear(self._packed, self._big_count)
         self._n_tx = (sw + self.tile_size - 1) // self.tile_size
@@ -178,7 +186,10 @@ class Rasterizer:
         self._tri_flag = ti.ndarray(ti.i32, shape=(cap,))
         self._tri_bbox = ti.ndarray(ti.i32, shape=(cap, 4))
         self._big_list = ti.ndarray(ti.i32, shape=(cap,))
-        self._tri_plane = ti.Vector.ndarray(self._shade.PLANE_STRIDE, ti.f32, shape=(cap,))
+        if self._packed_groups is not None:  # read as whole vectors: aligned NumPy memory
+            self._tri_plane = _aligned_empty((cap, self._shade.PLANE_STRIDE), np.float32)
+        else:
+            self._tri_plane = ti.Vector.ndarray(self._shade.PLANE_STRIDE, ti.f32, shape=(cap,))
         self._slot_cap = cap
 
     def _grow_bins(self, need: int) -> None:
@@ -300,6 +311,7 @@ class Rasterizer:
                        sh, int(bool(cull_backfaces)), self._tri_screen, self._tri_bary,
                        self._tri_flag, self._tri_bbox)
         mesh = (vertices, normals, colors, indices)
+        n_threads = runtime.cpu_threads()
         shading = (eye.astype(f32), sun.astype(f32), float(sun_intensity), float(ambient),
                    fog_start, fog_scale, fog_color, *_sample_rays(view_proj, view, sw, sh),
                    zenith, horizon)
@@ -314,24 +326,40 @@ class Rasterizer:
                                self.tile_size, self._n_tx, self._tile_cursor, self._bins)
             kr.kernel_raster_tiles(self._tri_screen, self._tri_bbox, self._bins,
                                    self._tile_offset, self._tile_count, self.tile_size,
-                                   self._packed)
+                                   n_threads, self._packed)
         else:
             kr.kernel_raster_atomic(self._tri_screen, self._tri_flag, self._tri_bbox, n_slots,
                                     self.big_pixels, self._packed, self._big_list,
                                     self._big_count)
             kr.kernel_raster_big(self._tri_screen, self._tri_bbox, self._big_list,
-                                 self._big_count, self.tile_size, self._packed)
+                                 self._big_count, self.tile_size, n_threads, self._packed)
         self._shade.kernel_planes(*mesh, self._tri_screen, self._tri_bary, self._tri_flag,
                                   self._tri_bbox, n_slots, *shading[1:4], self._tri_plane)
         if self.width % 4 == 0 and sys.byteorder == "little" and out.ctypes.data % 4 == 0:
             words = out.reshape(self.height, 3 * self.width).view(np.uint32)
-            self._shade.kernel_shade_words(self._packed, self._tri_plane, self._tri_flag,
-                                           self.ssaa, *shading, words)
+            if self._packed_groups is not None and out.ctypes.data % 16 == 0:
+                with runtime.lane_vectors():
+                    self._shade.kernel_shade_lanes(
+                        self._packed_groups, self._tri_plane, self._tri_flag, *shading,
+                        n_threads, words.reshape(self.height, 3 * self.width // 16, 4))
+            else:
+                self._shade.kernel_shade_words(self._packed, self._tri_plane, self._tri_flag,
+                                               self.ssaa, *shading, n_threads, words)
         else:
             self._shade.kernel_shade(self._packed, self._tri_plane, self._tri_flag, self.ssaa,
-                                     *shading, out)
+                                     *shading, n_threads, out)
         self.last_stats = {"slots": n_slots, "bins": int(n_bins)}
         return out
+
+
+def _aligned_empty(shape: tuple[int, ...], dtype, align: int = 128) -> np.ndarray:
+    """An uninitialized C-contiguous array whose data starts at a multiple of ``align``
+    bytes (the lane-vector kernels load and store it with aligned vector instructions)."""
+    n = int(np.prod(shape))
+    size = np.dtype(dtype).itemsize
+    buf = np.empty(n + align // size, dtype=dtype)
+    off = (-buf.ctypes.data % align) // size
+    return buf[off:off + n].reshape(shape)
 
 
 def _sample_rays(view_proj: np.ndarray, view: np.ndarray, width: int, height: int):
