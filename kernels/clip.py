@@ -129,9 +129,19 @@ def func_emit(slot, sa, sb, sc, a, b, c, clipped, width, height, cull_backfaces,
     tri_flag[slot] = flag
 
 
+@ti.func
+def func_outcode(c) -> ti.i32:
+    """Which of the six clip-space planes a clip-space point lies outside (bits 0-5: x < -w,
+    x > w, y < -w, y > w, z < -w (near), z > w (far)); a triangle whose three corners share
+    a bit is wholly outside the view volume. NaN coordinates set no bit."""
+    return ti.cast(c[0] < -c[3], ti.i32) | (ti.cast(c[0] > c[3], ti.i32) << 1) \
+        | (ti.cast(c[1] < -c[3], ti.i32) << 2) | (ti.cast(c[1] > c[3], ti.i32) << 3) \
+        | (ti.cast(c[2] < -c[3], ti.i32) << 4) | (ti.cast(c[2] > c[3], ti.i32) << 5)
+
+
 @ti.kernel
 def kernel_transform(vertices: vf3_1d, view_proj: f32_2d, n_vertices: ti.i32, width: ti.i32,
-                     height: ti.i32, clip_pos: vf4_1d, screen_pos: vf4_1d):
+                     height: ti.i32, clip_pos: vf4_1d, screen_pos: vf4_1d, outcode: i32_1d):
     """World -> clip space and screen once per vertex (pass 1 of a frame).
 
     Parameters
@@ -143,6 +153,7 @@ def kernel_transform(vertices: vf3_1d, view_proj: f32_2d, n_vertices: ti.i32, wi
     screen_pos : ndarray[cap >= N, 4] float32 (out), :func:`func_project` of each vertex;
         ``[vi, 3] = -1`` for a vertex behind the near plane (:func:`kernel_clip` counts the
         corners in front from it and reads ``clip_pos`` only for triangles that need cutting).
+    outcode : ndarray[cap >= N] int32 (out), :func:`func_outcode` of each vertex.
     """
     for vi0 in range(n_vertices):
         vi = vi0 & INDEX_MASK  # see INDEX_MASK
@@ -156,17 +167,21 @@ def kernel_transform(vertices: vf3_1d, view_proj: f32_2d, n_vertices: ti.i32, wi
             sv[3] = func_f(-1.0)  # behind the near plane: kernel_clip counts it from here
         clip_pos[vi] = c
         screen_pos[vi] = sv
+        outcode[vi] = func_outcode(c)
 
 
 @ti.kernel
-def kernel_clip(clip_pos: vf4_1d, screen_pos: vf4_1d, indices: vi3_1d, n_vertices: ti.i32,
-                n_triangles: ti.i32, width: ti.i32, height: ti.i32, cull_backfaces: ti.i32,
-                tri_screen: f32_2d, tri_bary: f32_2d, tri_flag: i32_1d, tri_bbox: i32_2d):
+def kernel_clip(clip_pos: vf4_1d, screen_pos: vf4_1d, outcode: i32_1d, indices: vi3_1d,
+                n_vertices: ti.i32, n_triangles: ti.i32, width: ti.i32, height: ti.i32,
+                cull_backfaces: ti.i32, tri_screen: f32_2d, tri_bary: f32_2d, tri_flag: i32_1d,
+                tri_bbox: i32_2d):
     """Near-plane clip, cull and project every triangle to the screen (pass 2 of a frame).
 
     Parameters
     ----------
-    clip_pos, screen_pos : ndarray[cap >= N, 4] float32, from :func:`kernel_transform`.
+    clip_pos, screen_pos, outcode : from :func:`kernel_transform` (a triangle whose corners
+        share an outcode bit is skipped at once: most of a ride's triangles lie beside or
+        behind the camera).
     indices : ndarray[M, 3] int32, vertex indices per triangle (out-of-range ones are skipped).
     tri_screen, tri_bary, tri_flag, tri_bbox : the slot buffer (out), ``cap >= 2 M``.
     """
@@ -177,7 +192,11 @@ def kernel_clip(clip_pos: vf4_1d, screen_pos: vf4_1d, indices: vi3_1d, n_vertice
         i0 = tri[0]
         i1 = tri[1]
         i2 = tri[2]
-        if 0 <= ti.min(i0, i1, i2) and ti.max(i0, i1, i2) < n_vertices:
+        inside = 0 <= ti.min(i0, i1, i2) and ti.max(i0, i1, i2) < n_vertices
+        if inside:  # (Taichi's `and` evaluates both sides: the reads need a valid index)
+            inside = (outcode[i0 & INDEX_MASK] & outcode[i1 & INDEX_MASK]
+                      & outcode[i2 & INDEX_MASK]) == 0
+        if inside:
             s0 = func_vec4(screen_pos, i0)
             s1 = func_vec4(screen_pos, i1)
             s2 = func_vec4(screen_pos, i2)

@@ -4,8 +4,8 @@ Reads the visibility buffer and slot buffer described in :mod:`tcoaster.kernels.
 """
 import taichi as ti
 
-from .raster import INDEX_MASK, func_empty, func_f, func_split_count, func_split_item, vec3f
-from .types import f32_2d, i32_1d, i32_2d, i64_2d, u8_3d, u32_2d, vf3_1d, vi3_1d
+from .raster import INDEX_MASK, func_empty, func_f, func_split_count, func_split_item
+from .types import f32_1d, f32_2d, i32_1d, i32_2d, i64_2d, u8_3d, u32_2d, vf3_1d, vi3_1d
 
 @ti.func
 def func_sky(px, py, ray0, ray_dx, ray_dy, sky_zenith, sky_horizon):
@@ -38,11 +38,34 @@ SLOT_MASK = INDEX_MASK
 plane_1d = ti.types.ndarray(dtype=ti.types.vector(PLANE_STRIDE, ti.f32), ndim=1)
 
 
+#: The frame's shading constants, one float32 array (Taichi 1.7 spends ~40 us of Python per
+#: vector argument at every launch, ~0.3 ms a frame for the shading pass alone): name ->
+#: (offset, length). Directions in world coordinates, colours 0..1.
+PARAMS = {"eye": (0, 3), "sun_dir": (3, 3), "sun_intensity": (6, 1), "ambient": (7, 1),
+          "fog_start": (8, 1), "fog_scale": (9, 1), "fog_color": (10, 3), "ray0": (13, 3),
+          "ray_dx": (16, 3), "ray_dy": (19, 3), "sky_zenith": (22, 3), "sky_horizon": (25, 3)}
+N_PARAMS = 28
+
+
+@ti.func
+def func_vec3_at(params: ti.template(), k: ti.template()):
+    return ti.Vector([params[k], params[k + 1], params[k + 2]], dt=ti.f32)
+
+
+@ti.func
+def func_params(params: ti.template()):
+    """The :data:`PARAMS` of ``params`` as (eye, sun_dir, sun_intensity, ambient, fog_start,
+    fog_scale, fog_color, ray0, ray_dx, ray_dy, sky_zenith, sky_horizon)."""
+    return (func_vec3_at(params, 0), func_vec3_at(params, 3), params[6], params[7], params[8],
+            params[9], func_vec3_at(params, 10), func_vec3_at(params, 13),
+            func_vec3_at(params, 16), func_vec3_at(params, 19), func_vec3_at(params, 22),
+            func_vec3_at(params, 25))
+
+
 @ti.kernel
 def kernel_planes(vertices: vf3_1d, normals: vf3_1d, colors: vf3_1d, indices: vi3_1d,
                   tri_screen: f32_2d, tri_bary: f32_2d, tri_flag: i32_1d, tri_bbox: i32_2d,
-                  n_slots: ti.i32, sun_dir: vec3f, sun_intensity: ti.f32, ambient: ti.f32,
-                  tri_plane: plane_1d):
+                  n_slots: ti.i32, params: f32_1d, tri_plane: plane_1d):
     """Per drawn slot, the screen-space planes the shading pass interpolates (pass after
     raster): ``tri_plane[slot, 0:2]`` the origin (the box's first pixel centre), then for
     ``1 / w`` and ``attribute / w`` of position, normal (flipped for back faces) and colour,
@@ -53,6 +76,9 @@ def kernel_planes(vertices: vf3_1d, normals: vf3_1d, colors: vf3_1d, indices: vi
     for slot in range(n_slots):
         flag = tri_flag[slot]
         if flag != 0:
+            sun_dir = func_vec3_at(params, 3)
+            sun_intensity = params[6]
+            ambient = params[7]
             i_t = slot // 2
             vi = indices[i_t & INDEX_MASK]
             # attributes (x/w, n/w, c/w, 1/w) of the slot's three screen corners
@@ -206,16 +232,14 @@ def func_store_rgb(image: ti.template(), y, x, col):
 
 @ti.kernel
 def kernel_shade(packed: i64_2d, tri_plane: plane_1d, tri_flag: i32_1d, ssaa: ti.template(),
-                 eye: vec3f, sun_dir: vec3f, sun_intensity: ti.f32, ambient: ti.f32,
-                 fog_start: ti.f32, fog_scale: ti.f32, fog_color: vec3f, ray0: vec3f,
-                 ray_dx: vec3f, ray_dy: vec3f, sky_zenith: vec3f, sky_horizon: vec3f,
-                 n_threads: ti.i32, image: u8_3d):
+                 params: f32_1d, n_threads: ti.i32, image: u8_3d):
     """Last pass of both designs: shade the visible surface of every sample and box-filter
     ``ssaa x ssaa`` samples into one RGB pixel of ``image[H, W, 3]`` uint8 (``packed`` is
     ``[H ssaa, W ssaa]``). ``ssaa`` is a compile-time constant: one instance per factor.
 
     ``tri_plane`` and ``tri_flag`` are the slots' attribute planes and flags after
-    :func:`kernel_planes`. ``sun_dir`` points towards the sun (unit); colour = albedo (ambient
+    :func:`kernel_planes`; ``params`` holds the frame's shading constants (:data:`PARAMS`).
+    ``sun_dir`` points towards the sun (unit); colour = albedo (ambient
     + sun_intensity max(0, n . sun_dir)), then mixed towards ``fog_color`` by
     clamp((distance - fog_start) fog_scale) when ``fog_scale > 0`` (1 / (end - start)).
     Uncovered samples get :func:`func_sky` (``ray*`` in sample coordinates).
@@ -227,6 +251,8 @@ def kernel_shade(packed: i64_2d, tri_plane: plane_1d, tri_flag: i32_1d, ssaa: ti
         y = func_split_item(it, n_iter, n_threads)
         if y >= image.shape[0]:
             continue
+        eye, sun_dir, sun_intensity, ambient, fog_start, fog_scale, fog_color, ray0, ray_dx, \
+            ray_dy, sky_zenith, sky_horizon = func_params(params)
         for x in range(image.shape[1]):
             col = func_pixel_color(x, y, ssaa, packed, tri_plane, tri_flag, eye, sun_dir,
                                    sun_intensity, ambient, fog_start, fog_scale, fog_color, ray0,
@@ -237,10 +263,7 @@ def kernel_shade(packed: i64_2d, tri_plane: plane_1d, tri_flag: i32_1d, ssaa: ti
 
 @ti.kernel
 def kernel_shade_words(packed: i64_2d, tri_plane: plane_1d, tri_flag: i32_1d,
-                       ssaa: ti.template(), eye: vec3f, sun_dir: vec3f, sun_intensity: ti.f32,
-                       ambient: ti.f32, fog_start: ti.f32, fog_scale: ti.f32,
-                       fog_color: vec3f, ray0: vec3f, ray_dx: vec3f, ray_dy: vec3f,
-                       sky_zenith: vec3f, sky_horizon: vec3f, n_threads: ti.i32,
+                       ssaa: ti.template(), params: f32_1d, n_threads: ti.i32,
                        image: u32_2d):
     """:func:`kernel_shade` for widths divisible by 4, writing the same bytes as 32-bit words:
     ``image`` is the ``[H, W, 3]`` uint8 image viewed as ``[H, 3 W / 4]`` uint32 (little
@@ -251,6 +274,8 @@ def kernel_shade_words(packed: i64_2d, tri_plane: plane_1d, tri_flag: i32_1d,
         y = func_split_item(it, n_iter, n_threads)
         if y >= image.shape[0]:
             continue
+        eye, sun_dir, sun_intensity, ambient, fog_start, fog_scale, fog_color, ray0, ray_dx, \
+            ray_dy, sky_zenith, sky_horizon = func_params(params)
         for x4 in range(image.shape[1] // 3):
             w0 = ti.u32(0)
             w1 = ti.u32(0)
@@ -466,11 +491,8 @@ def func_shade_group(keys, y, x0, tri_plane: ti.template(), tri_flag: ti.templat
 
 
 @ti.kernel
-def kernel_shade_lanes(packed: keys_2d, tri_plane: plane_1d, tri_flag: i32_1d, eye: vec3f,
-                       sun_dir: vec3f, sun_intensity: ti.f32, ambient: ti.f32,
-                       fog_start: ti.f32, fog_scale: ti.f32, fog_color: vec3f, ray0: vec3f,
-                       ray_dx: vec3f, ray_dy: vec3f, sky_zenith: vec3f, sky_horizon: vec3f,
-                       n_threads: ti.i32, image: quads_2d):
+def kernel_shade_lanes(packed: keys_2d, tri_plane: plane_1d, tri_flag: i32_1d,
+                       params: f32_1d, n_threads: ti.i32, image: quads_2d):
     """:func:`kernel_shade` without supersampling for widths divisible by 16, ``LANES``
     pixels at a time with lane vectors (SIMD on the CPU:
     :func:`tcoaster.runtime.lane_vectors`); ``packed`` and ``image`` are viewed as vectors
@@ -485,6 +507,8 @@ def kernel_shade_lanes(packed: keys_2d, tri_plane: plane_1d, tri_flag: i32_1d, e
         y = func_split_item(it, n_iter, n_threads)
         if y >= image.shape[0]:
             continue
+        eye, sun_dir, sun_intensity, ambient, fog_start, fog_scale, fog_color, ray0, ray_dx, \
+            ray_dy, sky_zenith, sky_horizon = func_params(params)
         for q in range(image.shape[1] // 3):
             px0 = func_shade_group(packed[y, 2 * q], y, 2 * q * LANES, tri_plane, tri_flag, eye,
                                    sun_dir, sun_intensity, ambient, fog_start, fog_scale,

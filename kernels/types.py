@@ -1,6 +1,7 @@
 """Typed ndarray argument annotations shared by the kernels (``DTYPE_NDIMd``)."""
 import taichi as ti
 
+f32_1d = ti.types.ndarray(dtype=ti.f32, ndim=1)
 f32_2d = ti.types.ndarray(dtype=ti.f32, ndim=2)
 f64_1d = ti.types.ndarray(dtype=ti.f64, ndim=1)
 f64_2d = ti.types.ndarray(dtype=ti.f64, ndim=2)

@@ -470,3 +470,20 @@ def test_lane_vectors_restores_the_compile_option():
         inside = impl.current_cfg().real_matrix_scalarize
     assert impl.current_cfg().real_matrix_scalarize == before
     assert inside is (False if runtime.current_arch() == "cpu" else before)
+
+
+def test_outcode_rejection_keeps_triangles_around_the_view(design):
+    """Triangles wholly outside one side of the view volume are skipped before projection;
+    one whose corners lie outside *different* sides still covers the screen (all of it)."""
+    size = 32
+    view, proj = np.eye(4), perspective(60.0, 1.0, 0.5, 50.0)
+    around = [(-40.0, -30.0, -5.0), (40.0, -30.0, -5.0), (0.0, 40.0, -5.0)]
+    outside = [[(2.0 + x, -1.0, -2.0), (3.0 + x, -1.0, -2.0), (2.5 + x, 1.0, -2.0)]
+               for x in (0.0, 5.0)]  # beyond the right edge
+    outside += [[(-1.0, -1.0, -80.0), (1.0, -1.0, -80.0), (0.0, 1.0, -80.0)],  # beyond far
+                [(-1.0, -1.0, 3.0), (1.0, -1.0, 3.0), (0.0, 1.0, 3.0)]]  # behind the camera
+    img = Rasterizer(size, size, design=design).render(
+        *mesh([around] + outside), view, proj, **flat())
+    assert covered(img).all()
+    img = Rasterizer(size, size, design=design).render(*mesh(outside), view, proj, **flat())
+    assert not covered(img).any()

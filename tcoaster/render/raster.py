@@ -167,6 +167,7 @@ class Rasterizer:
         self._vertex_cap = 1024
         self._clip_pos = ti.Vector.ndarray(4, ti.f32, shape=(self._vertex_cap,))
         self._screen_pos = ti.Vector.ndarray(4, ti.f32, shape=(self._vertex_cap,))
+        self._outcode = ti.ndarray(ti.i32, shape=(self._vertex_cap,))
         self._grow_slots(1024)
         self._grow_bins(4096)
         #: Slots (2 per input triangle) and tile-bin entries of the last frame.
@@ -305,16 +306,24 @@ class Rasterizer:
             ti = self._ti
             self._clip_pos = ti.Vector.ndarray(4, ti.f32, shape=(self._vertex_cap,))
             self._screen_pos = ti.Vector.ndarray(4, ti.f32, shape=(self._vertex_cap,))
+            self._outcode = ti.ndarray(ti.i32, shape=(self._vertex_cap,))
         kc.kernel_transform(vertices, view_proj.astype(f32), vertices.shape[0], sw, sh,
-                            self._clip_pos, self._screen_pos)
-        kc.kernel_clip(self._clip_pos, self._screen_pos, indices, vertices.shape[0], n_tris, sw,
+                            self._clip_pos, self._screen_pos, self._outcode)
+        kc.kernel_clip(self._clip_pos, self._screen_pos, self._outcode, indices,
+                       vertices.shape[0], n_tris, sw,
                        sh, int(bool(cull_backfaces)), self._tri_screen, self._tri_bary,
                        self._tri_flag, self._tri_bbox)
         mesh = (vertices, normals, colors, indices)
         n_threads = runtime.cpu_threads()
-        shading = (eye.astype(f32), sun.astype(f32), float(sun_intensity), float(ambient),
-                   fog_start, fog_scale, fog_color, *_sample_rays(view_proj, view, sw, sh),
-                   zenith, horizon)
+        params = np.zeros(self._shade.N_PARAMS, dtype=f32)
+        for name, value in (("eye", eye), ("sun_dir", sun), ("sun_intensity", sun_intensity),
+                            ("ambient", ambient), ("fog_start", fog_start),
+                            ("fog_scale", fog_scale), ("fog_color", fog_color),
+                            *zip(("ray0", "ray_dx", "ray_dy"),
+                                 _sample_rays(view_proj, view, sw, sh)),
+                            ("sky_zenith", zenith), ("sky_horizon", horizon)):
+            at, n = self._shade.PARAMS[name]
+            params[at:at + n] = value
         n_bins = 0
         if self.design == "tiled":
             kr.kernel_bin_count(self._tri_screen, self._tri_flag, self._tri_bbox, n_slots,
@@ -334,20 +343,20 @@ class Rasterizer:
             kr.kernel_raster_big(self._tri_screen, self._tri_bbox, self._big_list,
                                  self._big_count, self.tile_size, n_threads, self._packed)
         self._shade.kernel_planes(*mesh, self._tri_screen, self._tri_bary, self._tri_flag,
-                                  self._tri_bbox, n_slots, *shading[1:4], self._tri_plane)
+                                  self._tri_bbox, n_slots, params, self._tri_plane)
         if self.width % 4 == 0 and sys.byteorder == "little" and out.ctypes.data % 4 == 0:
             words = out.reshape(self.height, 3 * self.width).view(np.uint32)
             if self._packed_groups is not None and out.ctypes.data % 16 == 0:
                 with runtime.lane_vectors():
                     self._shade.kernel_shade_lanes(
-                        self._packed_groups, self._tri_plane, self._tri_flag, *shading,
+                        self._packed_groups, self._tri_plane, self._tri_flag, params,
                         n_threads, words.reshape(self.height, 3 * self.width // 16, 4))
             else:
                 self._shade.kernel_shade_words(self._packed, self._tri_plane, self._tri_flag,
-                                               self.ssaa, *shading, n_threads, words)
+                                               self.ssaa, params, n_threads, words)
         else:
             self._shade.kernel_shade(self._packed, self._tri_plane, self._tri_flag, self.ssaa,
-                                     *shading, n_threads, out)
+                                     params, n_threads, out)
         self.last_stats = {"slots": n_slots, "bins": int(n_bins)}
         return out
 
