@@ -272,12 +272,71 @@ def kernel_raster_atomic(tri_screen: f32_2d, tri_flag: i32_1d, tri_bbox: i32_2d,
                 tri_flag[slot] = 0  # covered no centre: nothing to shade (kernel_planes)
 
 
+#: Pixels per vector step of :func:`func_raster_inside_lanes` (the visibility buffer viewed as
+#: ``[H, W / LANES]`` vectors of keys, as in :mod:`tcoaster.kernels.shade`).
+LANES = 8
+keys_2d = ti.types.ndarray(dtype=ti.types.vector(LANES, ti.i64), ndim=2)
+
+
+@ti.func
+def func_raster_inside_lanes(tri_screen: ti.template(), slot, x0, y0, x1, y1,
+                             packed_groups: ti.template()) -> ti.i32:
+    """Depth-test triangle ``slot`` into the rect [x0, x1] x [y0, y1] ``LANES`` pixels per
+    step with lane vectors, when the rect is whole groups (``x0`` and ``x1 + 1`` multiples of
+    ``LANES``) and wholly inside the triangle (a ground-sized triangle's inner tiles); else
+    do nothing and return 0. The depths and keys are those of :func:`func_raster_rect`: the
+    edge values ``e + k step`` are exact, the depth is the same expression, rounded to float32
+    lane by lane (Taichi 1.7 cannot convert whole vectors)."""
+    done = 0
+    if x0 % LANES == 0 and (x1 + 1) % LANES == 0:
+        ax = ti.cast(tri_screen[slot, 0], ti.f64)
+        ay = ti.cast(tri_screen[slot, 1], ti.f64)
+        bx = ti.cast(tri_screen[slot, 4], ti.f64)
+        by = ti.cast(tri_screen[slot, 5], ti.f64)
+        cx = ti.cast(tri_screen[slot, 8], ti.f64)
+        cy = ti.cast(tri_screen[slot, 9], ti.f64)
+        if func_rect_inside(ax, ay, bx, by, cx, cy, x0, y0, x1, y1):
+            done = 1
+            area = func_edge64(ax, ay, bx, by, cx, cy)
+            az = ti.cast(tri_screen[slot, 2], ti.f64) / area
+            bz = ti.cast(tri_screen[slot, 6], ti.f64) / area
+            cz = ti.cast(tri_screen[slot, 10], ti.f64) / area
+            step0 = func_x_step(by, cy)
+            step1 = func_x_step(cy, ay)
+            step2 = func_x_step(ay, by)
+            low = ti.Vector([ti.cast(slot, ti.i64) for _ in ti.static(range(LANES))],
+                            dt=ti.i64)
+            lane = ti.Vector([ti.cast(j, ti.f64) for j in ti.static(range(LANES))], dt=ti.f64)
+            px0 = ti.cast(x0, ti.f64) + 0.5
+            for y in range(y0, y1 + 1):
+                py = ti.cast(y, ti.f64) + 0.5
+                e0 = func_edge64(bx, by, cx, cy, px0, py)
+                e1 = func_edge64(cx, cy, ax, ay, px0, py)
+                e2 = func_edge64(ax, ay, bx, by, px0, py)
+                for g in range(x0 // LANES, (x1 + 1) // LANES):
+                    k = lane + ti.cast(g * LANES - x0, ti.f64)  # pixels from x0: exact
+                    z64 = (e0 + k * step0) * az + (e1 + k * step1) * bz + (e2 + k * step2) * cz
+                    z = ti.Vector([ti.cast(z64[j], ti.f32) for j in ti.static(range(LANES))],
+                                  dt=ti.f32)
+                    bits = ti.Vector([ti.bit_cast(z[j], ti.i32) for j in ti.static(range(LANES))],
+                                     dt=ti.i32)
+                    key = (ti.cast(bits, ti.i64) << 32) | low
+                    old = packed_groups[y, g]
+                    new = ti.select(key < old, key, old)
+                    packed_groups[y, g] = ti.select((z >= func_f(0.0)) & (z <= func_f(1.0)),
+                                                    new, old)
+    return done
+
+
 @ti.kernel
 def kernel_raster_big(tri_screen: f32_2d, tri_bbox: i32_2d, big_list: i32_1d,
-                      big_count: i32_1d, tile_size: ti.i32, n_threads: ti.i32, packed: i64_2d):
+                      big_count: i32_1d, tile_size: ti.i32, n_threads: ti.i32, packed: i64_2d,
+                      packed_groups: keys_2d, lanes: ti.template()):
     """Design A, pass 4: the big triangles, one thread per screen tile (it owns its pixels;
     tiles spread over the CPU threads, :data:`SPLIT_MIN`); then empties the list for the
-    next frame."""
+    next frame. With ``lanes`` (compiled under :func:`tcoaster.runtime.lane_vectors`;
+    ``packed_groups`` is ``packed`` viewed as :data:`keys_2d`) the tiles wholly inside a
+    triangle go ``LANES`` pixels per step (:func:`func_raster_inside_lanes`)."""
     height = packed.shape[0]
     width = packed.shape[1]
     n_tx = (width + tile_size - 1) // tile_size
@@ -300,7 +359,13 @@ def kernel_raster_big(tri_screen: f32_2d, tri_bbox: i32_2d, big_list: i32_1d,
             x1 = ti.min(tri_bbox[slot, 2], rx1)
             y1 = ti.min(tri_bbox[slot, 3], ry1)
             if x0 <= x1 and y0 <= y1 and func_tile_overlap(tri_screen, slot, x0, y0, x1, y1):
-                func_raster_rect(tri_screen, tri_bbox, slot, rx0, ry0, rx1, ry1, packed, False)
+                done = 0
+                if ti.static(lanes):
+                    done = func_raster_inside_lanes(tri_screen, slot, x0, y0, x1, y1,
+                                                    packed_groups)
+                if done == 0:
+                    func_raster_rect(tri_screen, tri_bbox, slot, rx0, ry0, rx1, ry1, packed,
+                                     False)
     big_count[0] = 0  # runs after the parallel loop (a separate serial task)
 
 

@@ -155,6 +155,8 @@ class Rasterizer:
             self._packed_groups = self._packed.reshape(sh, sw // lanes, lanes)
         else:
             self._packed = ti.ndarray(ti.i64, shape=(sh, sw))
+        #: A stand-in for ``_packed_groups`` where the kernels do not use it.
+        self._no_groups = ti.Vector.ndarray(lanes, ti.i64, shape=(1, 1))
         self._big_count = ti.ndarray(ti.i32, shape=(1,))
         raster.kernel_clear(self._packed, self._big_count)
         self._n_tx = (sw + self.tile_size - 1) // self.tile_size
@@ -340,8 +342,15 @@ class Rasterizer:
             kr.kernel_raster_atomic(self._tri_screen, self._tri_flag, self._tri_bbox, n_slots,
                                     self.big_pixels, self._packed, self._big_list,
                                     self._big_count)
-            kr.kernel_raster_big(self._tri_screen, self._tri_bbox, self._big_list,
-                                 self._big_count, self.tile_size, n_threads, self._packed)
+            if self._packed_groups is not None:
+                with runtime.lane_vectors():
+                    kr.kernel_raster_big(self._tri_screen, self._tri_bbox, self._big_list,
+                                         self._big_count, self.tile_size, n_threads,
+                                         self._packed, self._packed_groups, True)
+            else:
+                kr.kernel_raster_big(self._tri_screen, self._tri_bbox, self._big_list,
+                                     self._big_count, self.tile_size, n_threads, self._packed,
+                                     self._no_groups, False)
         self._shade.kernel_planes(*mesh, self._tri_screen, self._tri_bary, self._tri_flag,
                                   self._tri_bbox, n_slots, params, self._tri_plane)
         if self.width % 4 == 0 and sys.byteorder == "little" and out.ctypes.data % 4 == 0:
