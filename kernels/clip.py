@@ -186,41 +186,46 @@ def kernel_clip(clip_pos: vf4_1d, screen_pos: vf4_1d, outcode: i32_1d, indices: 
     tri_screen, tri_bary, tri_flag, tri_bbox : the slot buffer (out), ``cap >= 2 M``.
     """
     for i_t in range(n_triangles):
-        tri_flag[2 * i_t] = 0
-        tri_flag[2 * i_t + 1] = 0
-        tri = indices[i_t & INDEX_MASK]
-        i0 = tri[0]
-        i1 = tri[1]
-        i2 = tri[2]
-        inside = 0 <= ti.min(i0, i1, i2) and ti.max(i0, i1, i2) < n_vertices
-        if inside:  # (Taichi's `and` evaluates both sides: the reads need a valid index)
-            inside = (outcode[i0 & INDEX_MASK] & outcode[i1 & INDEX_MASK]
-                      & outcode[i2 & INDEX_MASK]) == 0
-        if inside:
-            s0 = func_vec4(screen_pos, i0)
-            s1 = func_vec4(screen_pos, i1)
-            s2 = func_vec4(screen_pos, i2)
-            zero = func_f(0.0)
-            # corners in front of the near plane (kernel_transform marks the others w' = -1)
-            n_in = ti.cast(s0[3] >= zero, ti.i32) + ti.cast(s1[3] >= zero, ti.i32) \
-                + ti.cast(s2[3] >= zero, ti.i32)
-            if n_in == 3:  # the common case: corners projected per vertex, no clip data read
-                # (a triangle wholly beside the screen gets an empty box in func_emit)
-                dummy = ti.Vector.zero(ti.f32, 7)
-                func_emit(2 * i_t, s0, s1, s2, dummy, dummy, dummy, False, width, height,
-                          cull_backfaces, tri_screen, tri_bary, tri_flag, tri_bbox)
-            elif n_in > 0:
-                p0 = func_load_vertex(clip_pos, i0, 0)
-                p1 = func_load_vertex(clip_pos, i1, 1)
-                p2 = func_load_vertex(clip_pos, i2, 2)
-                # trivially outside one side plane: nothing to draw
-                outside = (p0[0] > p0[3] and p1[0] > p1[3] and p2[0] > p2[3]) \
-                    or (p0[0] < -p0[3] and p1[0] < -p1[3] and p2[0] < -p2[3]) \
-                    or (p0[1] > p0[3] and p1[1] > p1[3] and p2[1] > p2[3]) \
-                    or (p0[1] < -p0[3] and p1[1] < -p1[3] and p2[1] < -p2[3])
-                if not outside:
-                    func_clip_emit(i_t, p0, p1, p2, n_in, width, height, cull_backfaces,
-                                   tri_screen, tri_bary, tri_flag, tri_bbox)
+        func_clip_triangle(i_t, clip_pos, screen_pos, outcode, indices, n_vertices, width, height,
+                           cull_backfaces, tri_screen, tri_bary, tri_flag, tri_bbox)
+
+
+@ti.func
+def func_clip_triangle(i_t, clip_pos: ti.template(), screen_pos: ti.template(),
+                       outcode: ti.template(), indices: ti.template(), n_vertices, width, height,
+                       cull_backfaces, tri_screen: ti.template(), tri_bary: ti.template(),
+                       tri_flag: ti.template(), tri_bbox: ti.template()):
+    """:func:`kernel_clip` for triangle ``i_t``: its slots ``2 i_t`` and ``2 i_t + 1``."""
+    tri_flag[2 * i_t] = 0
+    tri_flag[2 * i_t + 1] = 0
+    tri = indices[i_t & INDEX_MASK]
+    i0 = tri[0]
+    i1 = tri[1]
+    i2 = tri[2]
+    inside = 0 <= ti.min(i0, i1, i2) and ti.max(i0, i1, i2) < n_vertices
+    if inside:  # (Taichi's `and` evaluates both sides: the reads need a valid index)
+        inside = (outcode[i0 & INDEX_MASK] & outcode[i1 & INDEX_MASK]
+                  & outcode[i2 & INDEX_MASK]) == 0
+    if inside:
+        s0 = func_vec4(screen_pos, i0)
+        s1 = func_vec4(screen_pos, i1)
+        s2 = func_vec4(screen_pos, i2)
+        zero = func_f(0.0)
+        # corners in front of the near plane (kernel_transform marks the others w' = -1)
+        n_in = ti.cast(s0[3] >= zero, ti.i32) + ti.cast(s1[3] >= zero, ti.i32) \
+            + ti.cast(s2[3] >= zero, ti.i32)
+        if n_in == 3:  # the common case: corners projected per vertex, no clip data read
+            # (a triangle wholly beside the screen gets an empty box in func_emit)
+            dummy = ti.Vector.zero(ti.f32, 7)
+            func_emit(2 * i_t, s0, s1, s2, dummy, dummy, dummy, False, width, height,
+                      cull_backfaces, tri_screen, tri_bary, tri_flag, tri_bbox)
+        elif n_in > 0:
+            p0 = func_load_vertex(clip_pos, i0, 0)
+            p1 = func_load_vertex(clip_pos, i1, 1)
+            p2 = func_load_vertex(clip_pos, i2, 2)
+            # (one wholly outside a side plane was skipped by its outcodes above)
+            func_clip_emit(i_t, p0, p1, p2, n_in, width, height, cull_backfaces, tri_screen,
+                           tri_bary, tri_flag, tri_bbox)
 
 
 @ti.func

@@ -7,12 +7,15 @@ Everything here is float32 (every literal is cast, since the runtime's default f
 except the coverage edge functions, which run in exact float64 on corners snapped to 1/16 px.
 
 Passes of a frame: :mod:`.clip` (``kernel_transform``: vertices to clip space;
-``kernel_clip``: near-plane clipping, culling, projection into the slot buffer), then here design
-A (``atomic``: :func:`kernel_raster_atomic`, :func:`kernel_raster_big`) or design B (``tiled``:
-:func:`kernel_bin_count`, :func:`kernel_bin_offsets`, :func:`kernel_bin_fill`,
-:func:`kernel_raster_tiles`), and :mod:`.shade` (``kernel_planes``: per drawn slot the
-screen-space planes of its attributes; ``kernel_shade`` or ``kernel_shade_words``), which also
-empties the visibility buffer for the next frame (:func:`kernel_clear` empties a new one).
+``kernel_clip``: near-plane clipping, culling, projection into the slot buffer), then design
+A (``atomic``: :func:`tcoaster.kernels.front.kernel_clip_raster` clips, rasterizes each small
+triangle with ``atomic_min`` (:func:`func_raster_rect`) and computes its shading planes in one
+pass, then :func:`kernel_raster_big` draws the big ones by tiles) or design B (``tiled``:
+``kernel_clip``, :func:`kernel_bin_count`, :func:`kernel_bin_offsets`, :func:`kernel_bin_fill`,
+:func:`kernel_raster_tiles`, then :mod:`.shade`'s ``kernel_planes``: per drawn slot the
+screen-space planes of its attributes), and last :mod:`.shade`'s ``kernel_shade_lanes``,
+``kernel_shade_words`` or ``kernel_shade``, which also empties the visibility buffer for the
+next frame (:func:`kernel_clear` empties a new one).
 
 Clipped triangle buffer ("slots"): input triangle ``i_t`` owns slots ``2 i_t`` and ``2 i_t + 1``
 (near-plane clipping yields at most two triangles), so the buffer is deterministic and needs no
@@ -249,27 +252,6 @@ def kernel_clear(packed: i64_2d, big_count: i32_1d):
         for x in range(packed.shape[1]):
             packed[y, x] = func_empty()
     big_count[0] = 0
-
-
-@ti.kernel
-def kernel_raster_atomic(tri_screen: f32_2d, tri_flag: i32_1d, tri_bbox: i32_2d, n_slots: ti.i32,
-                         big_pixels: ti.i32, packed: i64_2d, big_list: i32_1d,
-                         big_count: i32_1d):
-    """Design A, pass 3: one thread per triangle, ``atomic_min`` of packed depth+slot keys.
-
-    Triangles whose box holds more than ``big_pixels`` pixels go to ``big_list`` instead, for
-    :func:`kernel_raster_big`, so no thread walks a ground-sized triangle alone.
-    """
-    for slot in range(n_slots):
-        if tri_flag[slot] != 0:
-            w = tri_bbox[slot, 2] - tri_bbox[slot, 0] + 1
-            h = tri_bbox[slot, 3] - tri_bbox[slot, 1] + 1
-            if w * h > big_pixels:
-                k = ti.atomic_add(big_count[0], 1)
-                big_list[k] = slot
-            elif not func_raster_rect(tri_screen, tri_bbox, slot, 0, 0, packed.shape[1] - 1,
-                                      packed.shape[0] - 1, packed, True):
-                tri_flag[slot] = 0  # covered no centre: nothing to shade (kernel_planes)
 
 
 #: Pixels per vector step of :func:`func_raster_inside_lanes` (the visibility buffer viewed as

@@ -62,6 +62,84 @@ def func_params(params: ti.template()):
             func_vec3_at(params, 25))
 
 
+@ti.func
+def func_slot_planes(slot, flag, vertices: ti.template(), normals: ti.template(),
+                     colors: ti.template(), indices: ti.template(), tri_screen: ti.template(),
+                     tri_bary: ti.template(), tri_flag: ti.template(), tri_bbox: ti.template(),
+                     params: ti.template(), tri_plane: ti.template()):
+    """:func:`kernel_planes` for one drawn slot (``flag`` its nonzero flag)."""
+    sun_dir = func_vec3_at(params, 3)
+    sun_intensity = params[6]
+    ambient = params[7]
+    i_t = slot // 2
+    vi = indices[i_t & INDEX_MASK]
+    # attributes (x/w, n/w, c/w, 1/w) of the slot's three screen corners
+    q = ti.Matrix.zero(ti.f32, 3, 10)
+    flip = func_f(1.0)
+    if flag % 4 == 2:
+        flip = func_f(-1.0)
+    for k in ti.static(range(3)):
+        src = ti.Vector.zero(ti.f32, 3)
+        if flag >= 4:  # clipped: corners are blends of the source vertices
+            src = ti.Vector([tri_bary[slot, 3 * k], tri_bary[slot, 3 * k + 1],
+                             tri_bary[slot, 3 * k + 2]], dt=ti.f32)
+        elif flag == 1:  # unclipped front face: stored as source vertices 0, 2, 1
+            src[(3 - k) % 3] = func_f(1.0)
+        else:
+            src[k] = func_f(1.0)
+        iw = tri_screen[slot, 4 * k + 3]
+        pos = ti.Vector.zero(ti.f32, 3)
+        nrm = ti.Vector.zero(ti.f32, 3)
+        alb = ti.Vector.zero(ti.f32, 3)
+        for j in ti.static(range(3)):
+            pos += src[j] * func_vec3(vertices, vi[j])
+            nrm += src[j] * func_vec3(normals, vi[j])
+            alb += src[j] * func_vec3(colors, vi[j])
+        for c in ti.static(range(3)):
+            q[k, c] = pos[c] * iw
+            q[k, 3 + c] = nrm[c] * iw * flip
+            q[k, 6 + c] = alb[c] * iw
+        q[k, 9] = iw
+    ax = tri_screen[slot, 0]
+    ay = tri_screen[slot, 1]
+    e1x = tri_screen[slot, 4] - ax
+    e1y = tri_screen[slot, 5] - ay
+    e2x = tri_screen[slot, 8] - ax
+    e2y = tri_screen[slot, 9] - ay
+    inv_det = func_f(1.0) / (e1x * e2y - e1y * e2x)
+    # origin: the first covered centre of the box, on screen (a clipped triangle's
+    # corner 0 may lie far outside): values there in float64, so per pixel the plane
+    # steps at most the image size
+    ox = ti.cast(tri_bbox[slot, 0], ti.f32) + func_f(0.5)
+    oy = ti.cast(tri_bbox[slot, 1], ti.f32) + func_f(0.5)
+    rx = ti.cast(ox, ti.f64) - ti.cast(ax, ti.f64)
+    ry = ti.cast(oy, ti.f64) - ti.cast(ay, ti.f64)
+    pl = ti.Vector.zero(ti.f32, PLANE_STRIDE)
+    pl[0] = ox
+    pl[1] = oy
+    for c in ti.static(range(10)):
+        d1 = q[1, c] - q[0, c]
+        d2 = q[2, c] - q[0, c]
+        gx = (d1 * e2y - d2 * e1y) * inv_det
+        gy = (d2 * e1x - d1 * e2x) * inv_det
+        pl[2 + 3 * c] = ti.cast(ti.cast(q[0, c], ti.f64) + ti.cast(gx, ti.f64) * rx
+                                + ti.cast(gy, ti.f64) * ry, ti.f32)
+        pl[3 + 3 * c] = gx
+        pl[4 + 3 * c] = gy
+    # flat: one normal and one colour (e.g. the ground, boxes): light it once here
+    n0 = func_vec3(normals, vi[0])
+    c0 = func_vec3(colors, vi[0])
+    if all(n0 == func_vec3(normals, vi[1])) and all(n0 == func_vec3(normals, vi[2])) \
+            and all(c0 == func_vec3(colors, vi[1])) \
+            and all(c0 == func_vec3(colors, vi[2])):
+        n0 = n0 * (flip * ti.rsqrt(ti.max(n0.norm_sqr(), func_f(1e-30))))
+        lit = c0 * (ambient + sun_intensity * ti.max(n0.dot(sun_dir), func_f(0.0)))
+        for c in ti.static(range(3)):
+            pl[11 + c] = lit[c]  # in place of the normal planes
+        tri_flag[slot] = flag | 8
+    tri_plane[slot & SLOT_MASK] = pl
+
+
 @ti.kernel
 def kernel_planes(vertices: vf3_1d, normals: vf3_1d, colors: vf3_1d, indices: vi3_1d,
                   tri_screen: f32_2d, tri_bary: f32_2d, tri_flag: i32_1d, tri_bbox: i32_2d,
@@ -76,76 +154,8 @@ def kernel_planes(vertices: vf3_1d, normals: vf3_1d, colors: vf3_1d, indices: vi
     for slot in range(n_slots):
         flag = tri_flag[slot]
         if flag != 0:
-            sun_dir = func_vec3_at(params, 3)
-            sun_intensity = params[6]
-            ambient = params[7]
-            i_t = slot // 2
-            vi = indices[i_t & INDEX_MASK]
-            # attributes (x/w, n/w, c/w, 1/w) of the slot's three screen corners
-            q = ti.Matrix.zero(ti.f32, 3, 10)
-            flip = func_f(1.0)
-            if flag % 4 == 2:
-                flip = func_f(-1.0)
-            for k in ti.static(range(3)):
-                src = ti.Vector.zero(ti.f32, 3)
-                if flag >= 4:  # clipped: corners are blends of the source vertices
-                    src = ti.Vector([tri_bary[slot, 3 * k], tri_bary[slot, 3 * k + 1],
-                                     tri_bary[slot, 3 * k + 2]], dt=ti.f32)
-                elif flag == 1:  # unclipped front face: stored as source vertices 0, 2, 1
-                    src[(3 - k) % 3] = func_f(1.0)
-                else:
-                    src[k] = func_f(1.0)
-                iw = tri_screen[slot, 4 * k + 3]
-                pos = ti.Vector.zero(ti.f32, 3)
-                nrm = ti.Vector.zero(ti.f32, 3)
-                alb = ti.Vector.zero(ti.f32, 3)
-                for j in ti.static(range(3)):
-                    pos += src[j] * func_vec3(vertices, vi[j])
-                    nrm += src[j] * func_vec3(normals, vi[j])
-                    alb += src[j] * func_vec3(colors, vi[j])
-                for c in ti.static(range(3)):
-                    q[k, c] = pos[c] * iw
-                    q[k, 3 + c] = nrm[c] * iw * flip
-                    q[k, 6 + c] = alb[c] * iw
-                q[k, 9] = iw
-            ax = tri_screen[slot, 0]
-            ay = tri_screen[slot, 1]
-            e1x = tri_screen[slot, 4] - ax
-            e1y = tri_screen[slot, 5] - ay
-            e2x = tri_screen[slot, 8] - ax
-            e2y = tri_screen[slot, 9] - ay
-            inv_det = func_f(1.0) / (e1x * e2y - e1y * e2x)
-            # origin: the first covered centre of the box, on screen (a clipped triangle's
-            # corner 0 may lie far outside): values there in float64, so per pixel the plane
-            # steps at most the image size
-            ox = ti.cast(tri_bbox[slot, 0], ti.f32) + func_f(0.5)
-            oy = ti.cast(tri_bbox[slot, 1], ti.f32) + func_f(0.5)
-            rx = ti.cast(ox, ti.f64) - ti.cast(ax, ti.f64)
-            ry = ti.cast(oy, ti.f64) - ti.cast(ay, ti.f64)
-            pl = ti.Vector.zero(ti.f32, PLANE_STRIDE)
-            pl[0] = ox
-            pl[1] = oy
-            for c in ti.static(range(10)):
-                d1 = q[1, c] - q[0, c]
-                d2 = q[2, c] - q[0, c]
-                gx = (d1 * e2y - d2 * e1y) * inv_det
-                gy = (d2 * e1x - d1 * e2x) * inv_det
-                pl[2 + 3 * c] = ti.cast(ti.cast(q[0, c], ti.f64) + ti.cast(gx, ti.f64) * rx
-                                        + ti.cast(gy, ti.f64) * ry, ti.f32)
-                pl[3 + 3 * c] = gx
-                pl[4 + 3 * c] = gy
-            # flat: one normal and one colour (e.g. the ground, boxes): light it once here
-            n0 = func_vec3(normals, vi[0])
-            c0 = func_vec3(colors, vi[0])
-            if all(n0 == func_vec3(normals, vi[1])) and all(n0 == func_vec3(normals, vi[2])) \
-                    and all(c0 == func_vec3(colors, vi[1])) \
-                    and all(c0 == func_vec3(colors, vi[2])):
-                n0 = n0 * (flip * ti.rsqrt(ti.max(n0.norm_sqr(), func_f(1e-30))))
-                lit = c0 * (ambient + sun_intensity * ti.max(n0.dot(sun_dir), func_f(0.0)))
-                for c in ti.static(range(3)):
-                    pl[11 + c] = lit[c]  # in place of the normal planes
-                tri_flag[slot] = flag | 8
-            tri_plane[slot & SLOT_MASK] = pl
+            func_slot_planes(slot, flag, vertices, normals, colors, indices, tri_screen,
+                             tri_bary, tri_flag, tri_bbox, params, tri_plane)
 
 
 @ti.func

@@ -138,9 +138,9 @@ class Rasterizer:
         if int(tile_size) < 4:
             raise OptionError(f"tile_size: expected >= 4, found {tile_size!r}")
         self._ti = runtime.taichi()
-        from ..kernels import clip, raster, shade
+        from ..kernels import clip, front, raster, shade
 
-        self._clip, self._raster, self._shade = clip, raster, shade
+        self._clip, self._raster, self._shade, self._front = clip, raster, shade, front
         self.width, self.height, self.ssaa = int(width), int(height), int(ssaa)
         self.design, self.tile_size, self.big_pixels = design, int(tile_size), int(big_pixels)
         ti = self._ti
@@ -311,10 +311,6 @@ class Rasterizer:
             self._outcode = ti.ndarray(ti.i32, shape=(self._vertex_cap,))
         kc.kernel_transform(vertices, view_proj.astype(f32), vertices.shape[0], sw, sh,
                             self._clip_pos, self._screen_pos, self._outcode)
-        kc.kernel_clip(self._clip_pos, self._screen_pos, self._outcode, indices,
-                       vertices.shape[0], n_tris, sw,
-                       sh, int(bool(cull_backfaces)), self._tri_screen, self._tri_bary,
-                       self._tri_flag, self._tri_bbox)
         mesh = (vertices, normals, colors, indices)
         n_threads = runtime.cpu_threads()
         params = np.zeros(self._shade.N_PARAMS, dtype=f32)
@@ -327,7 +323,11 @@ class Rasterizer:
             at, n = self._shade.PARAMS[name]
             params[at:at + n] = value
         n_bins = 0
+        clip_args = (self._clip_pos, self._screen_pos, self._outcode, indices,
+                     vertices.shape[0], n_tris, sw, sh, int(bool(cull_backfaces)),
+                     self._tri_screen, self._tri_bary, self._tri_flag, self._tri_bbox)
         if self.design == "tiled":
+            kc.kernel_clip(*clip_args)
             kr.kernel_bin_count(self._tri_screen, self._tri_flag, self._tri_bbox, n_slots,
                                 self.tile_size, self._n_tx, self._n_tiles, self._tile_count)
             n_bins = kr.kernel_bin_offsets(self._tile_count, self._n_tiles, self._tile_offset,
@@ -338,10 +338,12 @@ class Rasterizer:
             kr.kernel_raster_tiles(self._tri_screen, self._tri_bbox, self._bins,
                                    self._tile_offset, self._tile_count, self.tile_size,
                                    n_threads, self._packed)
+            self._shade.kernel_planes(*mesh, self._tri_screen, self._tri_bary, self._tri_flag,
+                                      self._tri_bbox, n_slots, params, self._tri_plane)
         else:
-            kr.kernel_raster_atomic(self._tri_screen, self._tri_flag, self._tri_bbox, n_slots,
-                                    self.big_pixels, self._packed, self._big_list,
-                                    self._big_count)
+            self._front.kernel_clip_raster(*clip_args, self.big_pixels, self._packed,
+                                           self._big_list, self._big_count, vertices, normals,
+                                           colors, params, self._tri_plane)
             if self._packed_groups is not None:
                 with runtime.lane_vectors():
                     kr.kernel_raster_big(self._tri_screen, self._tri_bbox, self._big_list,
@@ -351,8 +353,6 @@ class Rasterizer:
                 kr.kernel_raster_big(self._tri_screen, self._tri_bbox, self._big_list,
                                      self._big_count, self.tile_size, n_threads, self._packed,
                                      self._no_groups, False)
-        self._shade.kernel_planes(*mesh, self._tri_screen, self._tri_bary, self._tri_flag,
-                                  self._tri_bbox, n_slots, params, self._tri_plane)
         if self.width % 4 == 0 and sys.byteorder == "little" and out.ctypes.data % 4 == 0:
             words = out.reshape(self.height, 3 * self.width).view(np.uint32)
             if self._packed_groups is not None and out.ctypes.data % 16 == 0:
@@ -409,7 +409,8 @@ def _as_f32(a, name: str) -> np.ndarray:
 
 def kernels_compiled() -> int:
     """How many kernel instances the rasterizer has compiled so far (for recompile tests)."""
-    from ..kernels import clip, raster, shade
+    from ..kernels import clip, front, raster, shade
 
-    return sum(len(getattr(m, name)._primal.compiled_kernels) for m in (clip, raster, shade)
-               for name in dir(m) if name.startswith("kernel_"))
+    return sum(len(getattr(m, name)._primal.compiled_kernels)
+               for m in (clip, raster, shade, front) for name in dir(m)
+               if name.startswith("kernel_"))

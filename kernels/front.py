@@ -1,0 +1,47 @@
+"""Design A's middle passes fused into one: clip, rasterize and plane each triangle.
+
+``kernel_clip_raster`` runs, per input triangle, :func:`tcoaster.kernels.clip.kernel_clip`'s
+clipping, then for each of its drawn slots design A's per-triangle ``atomic_min`` raster
+(:func:`tcoaster.kernels.raster.func_raster_rect`; triangles with big boxes go to the tile
+pass's list instead) and the shading planes (:func:`tcoaster.kernels.shade.func_slot_planes`).
+Separate kernels did the same work (the tiled design still runs ``kernel_clip`` and
+``kernel_planes``), but each launch costs ~0.2 ms here (Taichi's Python argument handling and
+the thread pool's round trip), and the later passes looped over every slot (2 per input
+triangle) to find the few thousand drawn ones.
+"""
+import taichi as ti
+
+from .clip import func_clip_triangle
+from .raster import func_raster_rect
+from .shade import func_slot_planes, plane_1d
+from .types import f32_1d, f32_2d, i32_1d, i32_2d, i64_2d, vf3_1d, vf4_1d, vi3_1d
+
+
+@ti.kernel
+def kernel_clip_raster(clip_pos: vf4_1d, screen_pos: vf4_1d, outcode: i32_1d,
+                       indices: vi3_1d, n_vertices: ti.i32, n_triangles: ti.i32, width: ti.i32,
+                       height: ti.i32, cull_backfaces: ti.i32, tri_screen: f32_2d,
+                       tri_bary: f32_2d, tri_flag: i32_1d, tri_bbox: i32_2d,
+                       big_pixels: ti.i32, packed: i64_2d, big_list: i32_1d,
+                       big_count: i32_1d, vertices: vf3_1d, normals: vf3_1d, colors: vf3_1d,
+                       params: f32_1d, tri_plane: plane_1d):
+    """Clip, rasterize (small triangles) and plane every triangle (design A, passes 2-3 and
+    the planes; :func:`tcoaster.kernels.raster.kernel_raster_big` follows)."""
+    for i_t in range(n_triangles):
+        func_clip_triangle(i_t, clip_pos, screen_pos, outcode, indices, n_vertices, width, height,
+                           cull_backfaces, tri_screen, tri_bary, tri_flag, tri_bbox)
+        for half in ti.static(range(2)):
+            slot = 2 * i_t + half
+            flag = tri_flag[slot]
+            if flag != 0:
+                w = tri_bbox[slot, 2] - tri_bbox[slot, 0] + 1
+                h = tri_bbox[slot, 3] - tri_bbox[slot, 1] + 1
+                if w * h > big_pixels:
+                    big_list[ti.atomic_add(big_count[0], 1)] = slot
+                elif not func_raster_rect(tri_screen, tri_bbox, slot, 0, 0, width - 1,
+                                          height - 1, packed, True):
+                    tri_flag[slot] = 0  # covered no centre: nothing to shade
+                    flag = 0
+                if flag != 0:
+                    func_slot_planes(slot, flag, vertices, normals, colors, indices, tri_screen,
+                                     tri_bary, tri_flag, tri_bbox, params, tri_plane)
