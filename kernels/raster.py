@@ -254,59 +254,99 @@ def kernel_clear(packed: i64_2d, big_count: i32_1d):
     big_count[0] = 0
 
 
-#: Pixels per vector step of :func:`func_raster_inside_lanes` (the visibility buffer viewed as
+#: Pixels per vector step of :func:`func_raster_rect_lanes` (the visibility buffer viewed as
 #: ``[H, W / LANES]`` vectors of keys, as in :mod:`tcoaster.kernels.shade`).
 LANES = 8
 keys_2d = ti.types.ndarray(dtype=ti.types.vector(LANES, ti.i64), ndim=2)
 
 
 @ti.func
-def func_raster_inside_lanes(tri_screen: ti.template(), slot, x0, y0, x1, y1,
-                             packed_groups: ti.template()) -> ti.i32:
-    """Depth-test triangle ``slot`` into the rect [x0, x1] x [y0, y1] ``LANES`` pixels per
-    step with lane vectors, when the rect is whole groups (``x0`` and ``x1 + 1`` multiples of
-    ``LANES``) and wholly inside the triangle (a ground-sized triangle's inner tiles); else
-    do nothing and return 0. The depths and keys are those of :func:`func_raster_rect`: the
-    edge values ``e + k step`` are exact, the depth is the same expression, rounded to float32
-    lane by lane (Taichi 1.7 cannot convert whole vectors)."""
+def func_exact_corners(tri_screen: ti.template(), slot) -> ti.i32:
+    """Whether every corner of slot's triangle lies within 2^20 px of the origin: then its edge
+    functions are exact at every pixel centre of the screen (products of two differences of
+    multiples of 1/16 px below 2^21, 50 significant bits), so stepping them from any pixel
+    gives the values :func:`func_raster_rect` gets. A clipped triangle's corner can lie far
+    beyond the screen; such a triangle takes the pixel-by-pixel path."""
+    lim = func_f(1048576.0)
+    ok = 1
+    for k in ti.static(range(3)):
+        if not (ti.abs(tri_screen[slot, 4 * k]) < lim and ti.abs(tri_screen[slot, 4 * k + 1]) < lim):
+            ok = 0
+    return ok
+
+
+@ti.func
+def func_raster_rect_lanes(tri_screen: ti.template(), slot, x0, y0, x1, y1, tx0, tx1,
+                           packed_groups: ti.template()) -> ti.i32:
+    """:func:`func_raster_rect` for the rect [x0, x1] x [y0, y1] of the tile whose columns are
+    [tx0, tx1] (multiples of ``LANES``: the rect is widened to whole groups inside the tile),
+    ``LANES`` pixels per step with lane vectors. The coverage test, depths and keys are those
+    of :func:`func_raster_rect`: the edge values ``e + k step`` are exact, the depth is the
+    same expression, rounded to float32 lane by lane (Taichi 1.7 cannot convert whole
+    vectors). A rect of whole groups wholly inside the triangle skips the edge tests (the
+    widened part of a rect lies outside the triangle's box, so the edge tests reject it).
+    Returns 0, drawing nothing, when the edge tests are needed and the edge functions may be
+    inexact (:func:`func_exact_corners`): the pixel-by-pixel path then draws the rect."""
+    gx0 = ti.max(x0 - x0 % LANES, tx0)
+    gx1 = ti.min(x1 + (LANES - 1 - x1 % LANES), tx1)
+    ax = ti.cast(tri_screen[slot, 0], ti.f64)
+    ay = ti.cast(tri_screen[slot, 1], ti.f64)
+    bx = ti.cast(tri_screen[slot, 4], ti.f64)
+    by = ti.cast(tri_screen[slot, 5], ti.f64)
+    cx = ti.cast(tri_screen[slot, 8], ti.f64)
+    cy = ti.cast(tri_screen[slot, 9], ti.f64)
+    inside = 0  # every centre of the widened rect inside: no edge tests
+    if gx0 == x0 and gx1 == x1:
+        inside = func_rect_inside(ax, ay, bx, by, cx, cy, x0, y0, x1, y1)
     done = 0
-    if x0 % LANES == 0 and (x1 + 1) % LANES == 0:
-        ax = ti.cast(tri_screen[slot, 0], ti.f64)
-        ay = ti.cast(tri_screen[slot, 1], ti.f64)
-        bx = ti.cast(tri_screen[slot, 4], ti.f64)
-        by = ti.cast(tri_screen[slot, 5], ti.f64)
-        cx = ti.cast(tri_screen[slot, 8], ti.f64)
-        cy = ti.cast(tri_screen[slot, 9], ti.f64)
-        if func_rect_inside(ax, ay, bx, by, cx, cy, x0, y0, x1, y1):
-            done = 1
-            area = func_edge64(ax, ay, bx, by, cx, cy)
-            az = ti.cast(tri_screen[slot, 2], ti.f64) / area
-            bz = ti.cast(tri_screen[slot, 6], ti.f64) / area
-            cz = ti.cast(tri_screen[slot, 10], ti.f64) / area
-            step0 = func_x_step(by, cy)
-            step1 = func_x_step(cy, ay)
-            step2 = func_x_step(ay, by)
-            low = ti.Vector([ti.cast(slot, ti.i64) for _ in ti.static(range(LANES))],
-                            dt=ti.i64)
-            lane = ti.Vector([ti.cast(j, ti.f64) for j in ti.static(range(LANES))], dt=ti.f64)
-            px0 = ti.cast(x0, ti.f64) + 0.5
-            for y in range(y0, y1 + 1):
-                py = ti.cast(y, ti.f64) + 0.5
-                e0 = func_edge64(bx, by, cx, cy, px0, py)
-                e1 = func_edge64(cx, cy, ax, ay, px0, py)
-                e2 = func_edge64(ax, ay, bx, by, px0, py)
-                for g in range(x0 // LANES, (x1 + 1) // LANES):
-                    k = lane + ti.cast(g * LANES - x0, ti.f64)  # pixels from x0: exact
-                    z64 = (e0 + k * step0) * az + (e1 + k * step1) * bz + (e2 + k * step2) * cz
-                    z = ti.Vector([ti.cast(z64[j], ti.f32) for j in ti.static(range(LANES))],
-                                  dt=ti.f32)
-                    bits = ti.Vector([ti.bit_cast(z[j], ti.i32) for j in ti.static(range(LANES))],
-                                     dt=ti.i32)
-                    key = (ti.cast(bits, ti.i64) << 32) | low
-                    old = packed_groups[y, g]
-                    new = ti.select(key < old, key, old)
-                    packed_groups[y, g] = ti.select((z >= func_f(0.0)) & (z <= func_f(1.0)),
-                                                    new, old)
+    if inside or func_exact_corners(tri_screen, slot):
+        done = 1
+    if done == 1:
+        area = func_edge64(ax, ay, bx, by, cx, cy)
+        az = ti.cast(tri_screen[slot, 2], ti.f64) / area
+        bz = ti.cast(tri_screen[slot, 6], ti.f64) / area
+        cz = ti.cast(tri_screen[slot, 10], ti.f64) / area
+        tl0 = func_top_left(bx, by, cx, cy)
+        tl1 = func_top_left(cx, cy, ax, ay)
+        tl2 = func_top_left(ax, ay, bx, by)
+        step0 = func_x_step(by, cy)
+        step1 = func_x_step(cy, ay)
+        step2 = func_x_step(ay, by)
+        low = ti.Vector([ti.cast(slot, ti.i64) for _ in ti.static(range(LANES))], dt=ti.i64)
+        lane = ti.Vector([ti.cast(j, ti.f64) for j in ti.static(range(LANES))], dt=ti.f64)
+        px0 = ti.cast(gx0, ti.f64) + 0.5
+        zero = func_f(0.0)
+        one = func_f(1.0)
+        for y in range(y0, y1 + 1):
+            py = ti.cast(y, ti.f64) + 0.5
+            r0 = func_edge64(bx, by, cx, cy, px0, py)
+            r1 = func_edge64(cx, cy, ax, ay, px0, py)
+            r2 = func_edge64(ax, ay, bx, by, px0, py)
+            for g in range(gx0 // LANES, (gx1 + 1) // LANES):
+                k = lane + ti.cast(g * LANES - gx0, ti.f64)  # pixels from gx0: exact
+                e0 = r0 + k * step0
+                e1 = r1 + k * step1
+                e2 = r2 + k * step2
+                z64 = e0 * az + e1 * bz + e2 * cz
+                z = ti.Vector([ti.cast(z64[j], ti.f32) for j in ti.static(range(LANES))],
+                              dt=ti.f32)
+                bits = ti.Vector([ti.bit_cast(z[j], ti.i32) for j in ti.static(range(LANES))],
+                                 dt=ti.i32)
+                key = (ti.cast(bits, ti.i64) << 32) | low
+                ok = (z >= zero) & (z <= one)
+                if not inside:  # the tie rule per edge: >= 0 where the edge owns its centres
+                    c0 = e0 > 0.0
+                    c1 = e1 > 0.0
+                    c2 = e2 > 0.0
+                    if tl0:
+                        c0 = e0 >= 0.0
+                    if tl1:
+                        c1 = e1 >= 0.0
+                    if tl2:
+                        c2 = e2 >= 0.0
+                    ok = ok & c0 & c1 & c2
+                old = packed_groups[y, g]
+                packed_groups[y, g] = ti.select(ok & (key < old), key, old)
     return done
 
 
@@ -317,8 +357,8 @@ def kernel_raster_big(tri_screen: f32_2d, tri_bbox: i32_2d, big_list: i32_1d,
     """Design A, pass 4: the big triangles, one thread per screen tile (it owns its pixels;
     tiles spread over the CPU threads, :data:`SPLIT_MIN`); then empties the list for the
     next frame. With ``lanes`` (compiled under :func:`tcoaster.runtime.lane_vectors`;
-    ``packed_groups`` is ``packed`` viewed as :data:`keys_2d`) the tiles wholly inside a
-    triangle go ``LANES`` pixels per step (:func:`func_raster_inside_lanes`)."""
+    ``packed_groups`` is ``packed`` viewed as :data:`keys_2d`; tile edges multiples of
+    ``LANES``) the tiles go ``LANES`` pixels per step (:func:`func_raster_rect_lanes`)."""
     height = packed.shape[0]
     width = packed.shape[1]
     n_tx = (width + tile_size - 1) // tile_size
@@ -343,8 +383,8 @@ def kernel_raster_big(tri_screen: f32_2d, tri_bbox: i32_2d, big_list: i32_1d,
             if x0 <= x1 and y0 <= y1 and func_tile_overlap(tri_screen, slot, x0, y0, x1, y1):
                 done = 0
                 if ti.static(lanes):
-                    done = func_raster_inside_lanes(tri_screen, slot, x0, y0, x1, y1,
-                                                    packed_groups)
+                    done = func_raster_rect_lanes(tri_screen, slot, x0, y0, x1, y1, rx0, rx1,
+                                                  packed_groups)
                 if done == 0:
                     func_raster_rect(tri_screen, tri_bbox, slot, rx0, ry0, rx1, ry1, packed,
                                      False)

@@ -344,7 +344,7 @@ class Rasterizer:
             self._front.kernel_clip_raster(*clip_args, self.big_pixels, self._packed,
                                            self._big_list, self._big_count, vertices, normals,
                                            colors, params, self._tri_plane)
-            if self._packed_groups is not None:
+            if self._packed_groups is not None and self.tile_size % self._raster.LANES == 0:
                 with runtime.lane_vectors():
                     kr.kernel_raster_big(self._tri_screen, self._tri_bbox, self._big_list,
                                          self._big_count, self.tile_size, n_threads,
