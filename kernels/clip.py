@@ -129,6 +129,10 @@ def func_emit(slot, sa, sb, sc, a, b, c, clipped, width, height, cull_backfaces,
     tri_flag[slot] = flag
 
 
+#: Vertices per block of :func:`kernel_transform`.
+VERTEX_BLOCK = 64
+
+
 @ti.func
 def func_outcode(c) -> ti.i32:
     """Which of the six clip-space planes a clip-space point lies outside (bits 0-5: x < -w,
@@ -155,19 +159,25 @@ def kernel_transform(vertices: vf3_1d, view_proj: f32_2d, n_vertices: ti.i32, wi
         corners in front from it and reads ``clip_pos`` only for triangles that need cutting).
     outcode : ndarray[cap >= N] int32 (out), :func:`func_outcode` of each vertex.
     """
-    for vi0 in range(n_vertices):
-        vi = vi0 & INDEX_MASK  # see INDEX_MASK
+    # blocks of vertices: the matrix is read once per block (every store to an output array
+    # could alias it, so a per-vertex loop re-read all 16 entries for each vertex)
+    for block in range((n_vertices + VERTEX_BLOCK - 1) // VERTEX_BLOCK):
         m = ti.Matrix.zero(ti.f32, 4, 4)
         for r, s in ti.static(ti.ndrange(4, 4)):
             m[r, s] = view_proj[r, s]
-        p = vertices[vi]
-        c = m @ ti.Vector([p[0], p[1], p[2], func_f(1.0)])
-        sv = func_project(c, ti.cast(width, ti.f32), ti.cast(height, ti.f32))
-        if func_near(c) < func_f(0.0):
-            sv[3] = func_f(-1.0)  # behind the near plane: kernel_clip counts it from here
-        clip_pos[vi] = c
-        screen_pos[vi] = sv
-        outcode[vi] = func_outcode(c)
+        wf = ti.cast(width, ti.f32)
+        hf = ti.cast(height, ti.f32)
+        for vi0 in range(block * VERTEX_BLOCK, ti.min(block * VERTEX_BLOCK + VERTEX_BLOCK,
+                                                      n_vertices)):
+            vi = vi0 & INDEX_MASK  # see INDEX_MASK
+            p = vertices[vi]
+            c = m @ ti.Vector([p[0], p[1], p[2], func_f(1.0)])
+            sv = func_project(c, wf, hf)
+            if func_near(c) < func_f(0.0):
+                sv[3] = func_f(-1.0)  # behind the near plane: kernel_clip counts it from here
+            clip_pos[vi] = c
+            screen_pos[vi] = sv
+            outcode[vi] = func_outcode(c)
 
 
 @ti.kernel
