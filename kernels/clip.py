@@ -159,25 +159,34 @@ def kernel_transform(vertices: vf3_1d, view_proj: f32_2d, n_vertices: ti.i32, wi
         corners in front from it and reads ``clip_pos`` only for triangles that need cutting).
     outcode : ndarray[cap >= N] int32 (out), :func:`func_outcode` of each vertex.
     """
-    # blocks of vertices: the matrix is read once per block (every store to an output array
-    # could alias it, so a per-vertex loop re-read all 16 entries for each vertex)
     for block in range((n_vertices + VERTEX_BLOCK - 1) // VERTEX_BLOCK):
-        m = ti.Matrix.zero(ti.f32, 4, 4)
-        for r, s in ti.static(ti.ndrange(4, 4)):
-            m[r, s] = view_proj[r, s]
-        wf = ti.cast(width, ti.f32)
-        hf = ti.cast(height, ti.f32)
-        for vi0 in range(block * VERTEX_BLOCK, ti.min(block * VERTEX_BLOCK + VERTEX_BLOCK,
-                                                      n_vertices)):
-            vi = vi0 & INDEX_MASK  # see INDEX_MASK
-            p = vertices[vi]
-            c = m @ ti.Vector([p[0], p[1], p[2], func_f(1.0)])
-            sv = func_project(c, wf, hf)
-            if func_near(c) < func_f(0.0):
-                sv[3] = func_f(-1.0)  # behind the near plane: kernel_clip counts it from here
-            clip_pos[vi] = c
-            screen_pos[vi] = sv
-            outcode[vi] = func_outcode(c)
+        func_transform_block(block, vertices, view_proj, n_vertices, width, height, clip_pos,
+                             screen_pos, outcode)
+
+
+@ti.func
+def func_transform_block(block, vertices: ti.template(), view_proj: ti.template(), n_vertices,
+                         width, height, clip_pos: ti.template(), screen_pos: ti.template(),
+                         outcode: ti.template()):
+    """:func:`kernel_transform` for the vertices of one block of :data:`VERTEX_BLOCK`: the
+    matrix is read once per block (every store to an output array could alias it, so a
+    per-vertex loop re-read all 16 entries for each vertex)."""
+    m = ti.Matrix.zero(ti.f32, 4, 4)
+    for r, s in ti.static(ti.ndrange(4, 4)):
+        m[r, s] = view_proj[r, s]
+    wf = ti.cast(width, ti.f32)
+    hf = ti.cast(height, ti.f32)
+    for vi0 in range(block * VERTEX_BLOCK, ti.min(block * VERTEX_BLOCK + VERTEX_BLOCK,
+                                                  n_vertices)):
+        vi = vi0 & INDEX_MASK  # see INDEX_MASK
+        p = vertices[vi]
+        c = m @ ti.Vector([p[0], p[1], p[2], func_f(1.0)])
+        sv = func_project(c, wf, hf)
+        if func_near(c) < func_f(0.0):
+            sv[3] = func_f(-1.0)  # behind the near plane: kernel_clip counts it from here
+        clip_pos[vi] = c
+        screen_pos[vi] = sv
+        outcode[vi] = func_outcode(c)
 
 
 @ti.kernel

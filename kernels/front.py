@@ -1,6 +1,7 @@
-"""Design A's middle passes fused into one: clip, rasterize and plane each triangle.
+"""Design A's first passes fused into one kernel: transform, clip, rasterize and plane.
 
-``kernel_clip_raster`` runs, per input triangle, :func:`tcoaster.kernels.clip.kernel_clip`'s
+``kernel_clip_raster`` transforms the vertices (a first parallel loop), then runs, per input
+triangle, :func:`tcoaster.kernels.clip.kernel_clip`'s
 clipping, then for each of its drawn slots design A's per-triangle ``atomic_min`` raster
 (:func:`tcoaster.kernels.raster.func_raster_rect`; triangles with big boxes go to the tile
 pass's list instead) and the shading planes (:func:`tcoaster.kernels.shade.func_slot_planes`).
@@ -11,9 +12,10 @@ triangle) to find the few thousand drawn ones.
 """
 import taichi as ti
 
-from .clip import func_clip_triangle
-from .raster import func_raster_rect
-from .shade import func_slot_planes, plane_1d
+from .clip import VERTEX_BLOCK, func_clip_triangle, func_transform_block
+from .raster import (func_big_tile, func_raster_rect, func_split_count, func_split_item,
+                     func_tile_count, keys_2d)
+from .shade import func_shade_row_lanes, func_slot_planes, plane_1d, quads_2d
 from .types import f32_1d, f32_2d, i32_1d, i32_2d, i64_2d, vf3_1d, vf4_1d, vi3_1d
 
 
@@ -24,9 +26,14 @@ def kernel_clip_raster(clip_pos: vf4_1d, screen_pos: vf4_1d, outcode: i32_1d,
                        tri_bary: f32_2d, tri_flag: i32_1d, tri_bbox: i32_2d,
                        big_pixels: ti.i32, packed: i64_2d, big_list: i32_1d,
                        big_count: i32_1d, vertices: vf3_1d, normals: vf3_1d, colors: vf3_1d,
-                       params: f32_1d, tri_plane: plane_1d):
-    """Clip, rasterize (small triangles) and plane every triangle (design A, passes 2-3 and
-    the planes; :func:`tcoaster.kernels.raster.kernel_raster_big` follows)."""
+                       view_proj: f32_2d, params: f32_1d, tri_plane: plane_1d):
+    """Transform every vertex (:func:`tcoaster.kernels.clip.kernel_transform`'s work, the
+    first of the kernel's two parallel loops), then clip, rasterize (small triangles) and
+    plane every triangle (design A, passes 1-3 and the planes;
+    :func:`tcoaster.kernels.raster.kernel_raster_big` follows)."""
+    for block in range((n_vertices + VERTEX_BLOCK - 1) // VERTEX_BLOCK):
+        func_transform_block(block, vertices, view_proj, n_vertices, width, height, clip_pos,
+                             screen_pos, outcode)
     for i_t in range(n_triangles):
         func_clip_triangle(i_t, clip_pos, screen_pos, outcode, indices, n_vertices, width, height,
                            cull_backfaces, tri_screen, tri_bary, tri_flag, tri_bbox)
@@ -45,3 +52,28 @@ def kernel_clip_raster(clip_pos: vf4_1d, screen_pos: vf4_1d, outcode: i32_1d,
                 if flag != 0:
                     func_slot_planes(slot, flag, vertices, normals, colors, indices, tri_screen,
                                      tri_bary, tri_flag, tri_bbox, params, tri_plane)
+
+
+@ti.kernel
+def kernel_big_shade_lanes(tri_screen: f32_2d, tri_bbox: i32_2d, big_list: i32_1d,
+                           big_count: i32_1d, tile_size: ti.i32, n_threads: ti.i32,
+                           packed: i64_2d, packed_groups: keys_2d, tri_plane: plane_1d,
+                           tri_flag: i32_1d, params: f32_1d, image: quads_2d):
+    """Design A's last passes on the CPU in one kernel (compiled under
+    :func:`tcoaster.runtime.lane_vectors`): the big triangles by tiles
+    (:func:`tcoaster.kernels.raster.kernel_raster_big` with ``lanes``), then the shading
+    (:func:`tcoaster.kernels.shade.kernel_shade_lanes`), as two parallel loops of one launch
+    (each launch costs ~0.2 ms here)."""
+    n_tiles = func_tile_count(packed, tile_size)
+    n_iter = func_split_count(n_tiles, n_threads)
+    for it in range(n_iter):
+        tile = func_split_item(it, n_iter, n_threads)
+        if tile < n_tiles:
+            func_big_tile(tile, tri_screen, tri_bbox, big_list, big_count, tile_size, packed,
+                          packed_groups, True)
+    big_count[0] = 0  # a serial task between the two loops
+    n_rows = func_split_count(image.shape[0], n_threads)
+    for it in range(n_rows):
+        y = func_split_item(it, n_rows, n_threads)
+        if y < image.shape[0]:
+            func_shade_row_lanes(y, packed_groups, tri_plane, tri_flag, params, image)

@@ -350,6 +350,43 @@ def func_raster_rect_lanes(tri_screen: ti.template(), slot, x0, y0, x1, y1, tx0,
     return done
 
 
+@ti.func
+def func_tile_count(packed: ti.template(), tile_size):
+    """Screen tiles of ``tile_size`` samples over the visibility buffer."""
+    n_tx = (packed.shape[1] + tile_size - 1) // tile_size
+    return n_tx * ((packed.shape[0] + tile_size - 1) // tile_size)
+
+
+@ti.func
+def func_big_tile(tile, tri_screen: ti.template(), tri_bbox: ti.template(),
+                  big_list: ti.template(), big_count: ti.template(), tile_size,
+                  packed: ti.template(), packed_groups: ti.template(), lanes: ti.template()):
+    """:func:`kernel_raster_big` for one screen tile: every big triangle over it."""
+    height = packed.shape[0]
+    width = packed.shape[1]
+    n_tx = (width + tile_size - 1) // tile_size
+    rx0 = (tile % n_tx) * tile_size
+    ry0 = (tile // n_tx) * tile_size
+    rx1 = ti.min(rx0 + tile_size, width) - 1
+    ry1 = ti.min(ry0 + tile_size, height) - 1
+    for k in range(big_count[0]):
+        slot = big_list[k]
+        # the part of the triangle's box in this tile; skip it when one edge has all of it
+        # outside (a thin triangle's box holds many such tiles; coverage is unchanged)
+        x0 = ti.max(tri_bbox[slot, 0], rx0)
+        y0 = ti.max(tri_bbox[slot, 1], ry0)
+        x1 = ti.min(tri_bbox[slot, 2], rx1)
+        y1 = ti.min(tri_bbox[slot, 3], ry1)
+        if x0 <= x1 and y0 <= y1 and func_tile_overlap(tri_screen, slot, x0, y0, x1, y1):
+            done = 0
+            if ti.static(lanes):
+                done = func_raster_rect_lanes(tri_screen, slot, x0, y0, x1, y1, rx0, rx1,
+                                              packed_groups)
+            if done == 0:
+                func_raster_rect(tri_screen, tri_bbox, slot, rx0, ry0, rx1, ry1, packed,
+                                 False)
+
+
 @ti.kernel
 def kernel_raster_big(tri_screen: f32_2d, tri_bbox: i32_2d, big_list: i32_1d,
                       big_count: i32_1d, tile_size: ti.i32, n_threads: ti.i32, packed: i64_2d,
@@ -359,35 +396,13 @@ def kernel_raster_big(tri_screen: f32_2d, tri_bbox: i32_2d, big_list: i32_1d,
     next frame. With ``lanes`` (compiled under :func:`tcoaster.runtime.lane_vectors`;
     ``packed_groups`` is ``packed`` viewed as :data:`keys_2d`; tile edges multiples of
     ``LANES``) the tiles go ``LANES`` pixels per step (:func:`func_raster_rect_lanes`)."""
-    height = packed.shape[0]
-    width = packed.shape[1]
-    n_tx = (width + tile_size - 1) // tile_size
-    n_ty = (height + tile_size - 1) // tile_size
-    n_iter = func_split_count(n_tx * n_ty, n_threads)
+    n_tiles = func_tile_count(packed, tile_size)
+    n_iter = func_split_count(n_tiles, n_threads)
     for it in range(n_iter):
         tile = func_split_item(it, n_iter, n_threads)
-        if tile >= n_tx * n_ty:
-            continue
-        rx0 = (tile % n_tx) * tile_size
-        ry0 = (tile // n_tx) * tile_size
-        rx1 = ti.min(rx0 + tile_size, width) - 1
-        ry1 = ti.min(ry0 + tile_size, height) - 1
-        for k in range(big_count[0]):
-            slot = big_list[k]
-            # the part of the triangle's box in this tile; skip it when one edge has all of it
-            # outside (a thin triangle's box holds many such tiles; coverage is unchanged)
-            x0 = ti.max(tri_bbox[slot, 0], rx0)
-            y0 = ti.max(tri_bbox[slot, 1], ry0)
-            x1 = ti.min(tri_bbox[slot, 2], rx1)
-            y1 = ti.min(tri_bbox[slot, 3], ry1)
-            if x0 <= x1 and y0 <= y1 and func_tile_overlap(tri_screen, slot, x0, y0, x1, y1):
-                done = 0
-                if ti.static(lanes):
-                    done = func_raster_rect_lanes(tri_screen, slot, x0, y0, x1, y1, rx0, rx1,
-                                                  packed_groups)
-                if done == 0:
-                    func_raster_rect(tri_screen, tri_bbox, slot, rx0, ry0, rx1, ry1, packed,
-                                     False)
+        if tile < n_tiles:
+            func_big_tile(tile, tri_screen, tri_bbox, big_list, big_count, tile_size, packed,
+                          packed_groups, lanes)
     big_count[0] = 0  # runs after the parallel loop (a separate serial task)
 
 

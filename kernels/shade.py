@@ -515,38 +515,43 @@ def kernel_shade_lanes(packed: keys_2d, tri_plane: plane_1d, tri_flag: i32_1d,
     n_iter = func_split_count(image.shape[0], n_threads)  # rows spread over the threads
     for it in range(n_iter):
         y = func_split_item(it, n_iter, n_threads)
-        if y >= image.shape[0]:
-            continue
-        eye, sun_dir, sun_intensity, ambient, fog_start, fog_scale, fog_color, ray0, ray_dx, \
-            ray_dy, sky_zenith, sky_horizon = func_params(params)
-        for q in range(image.shape[1] // 3):
-            px0 = func_shade_group(packed[y, 2 * q], y, 2 * q * LANES, tri_plane, tri_flag, eye,
-                                   sun_dir, sun_intensity, ambient, fog_start, fog_scale,
-                                   fog_color, ray0, ray_dx, ray_dy, sky_zenith, sky_horizon)
-            px1 = func_shade_group(packed[y, 2 * q + 1], y, (2 * q + 1) * LANES, tri_plane,
-                                   tri_flag, eye, sun_dir, sun_intensity, ambient, fog_start,
-                                   fog_scale, fog_color, ray0, ray_dx, ray_dy, sky_zenith,
-                                   sky_horizon)
-            empty = ti.Vector([func_empty() for _ in ti.static(range(LANES))], dt=ti.i64)
-            packed[y, 2 * q] = empty
-            packed[y, 2 * q + 1] = empty
-            # 16 pixels' 24 bits each, little endian, as 3 vectors of 4 words
-            for k in ti.static(range(3)):
-                quad = ti.Vector.zero(ti.u32, 4)
-                for m in ti.static(range(4)):
-                    word = ti.u32(0)
-                    for j in ti.static(range(2 * LANES)):
-                        shift = ti.static(24 * j - 32 * (4 * k + m))
-                        if ti.static(-24 < shift < 32):  # pixel j has bits in this word
-                            v = ti.u32(0)
-                            if ti.static(j < LANES):
-                                v = px0[j]
-                            else:
-                                v = px1[j - LANES]
-                            if ti.static(shift >= 0):
-                                word |= v << ti.static(shift)
-                            else:
-                                word |= v >> ti.static(-shift)
-                    quad[m] = word
-                image[y, 3 * q + k] = quad
+        if y < image.shape[0]:
+            func_shade_row_lanes(y, packed, tri_plane, tri_flag, params, image)
 
+
+@ti.func
+def func_shade_row_lanes(y, packed: ti.template(), tri_plane: ti.template(),
+                         tri_flag: ti.template(), params: ti.template(), image: ti.template()):
+    """:func:`kernel_shade_lanes` for image row ``y``."""
+    eye, sun_dir, sun_intensity, ambient, fog_start, fog_scale, fog_color, ray0, ray_dx, \
+        ray_dy, sky_zenith, sky_horizon = func_params(params)
+    for q in range(image.shape[1] // 3):
+        px0 = func_shade_group(packed[y, 2 * q], y, 2 * q * LANES, tri_plane, tri_flag, eye,
+                               sun_dir, sun_intensity, ambient, fog_start, fog_scale,
+                               fog_color, ray0, ray_dx, ray_dy, sky_zenith, sky_horizon)
+        px1 = func_shade_group(packed[y, 2 * q + 1], y, (2 * q + 1) * LANES, tri_plane,
+                               tri_flag, eye, sun_dir, sun_intensity, ambient, fog_start,
+                               fog_scale, fog_color, ray0, ray_dx, ray_dy, sky_zenith,
+                               sky_horizon)
+        empty = ti.Vector([func_empty() for _ in ti.static(range(LANES))], dt=ti.i64)
+        packed[y, 2 * q] = empty
+        packed[y, 2 * q + 1] = empty
+        # 16 pixels' 24 bits each, little endian, as 3 vectors of 4 words
+        for k in ti.static(range(3)):
+            quad = ti.Vector.zero(ti.u32, 4)
+            for m in ti.static(range(4)):
+                word = ti.u32(0)
+                for j in ti.static(range(2 * LANES)):
+                    shift = ti.static(24 * j - 32 * (4 * k + m))
+                    if ti.static(-24 < shift < 32):  # pixel j has bits in this word
+                        v = ti.u32(0)
+                        if ti.static(j < LANES):
+                            v = px0[j]
+                        else:
+                            v = px1[j - LANES]
+                        if ti.static(shift >= 0):
+                            word |= v << ti.static(shift)
+                        else:
+                            word |= v >> ti.static(-shift)
+                quad[m] = word
+            image[y, 3 * q + k] = quad

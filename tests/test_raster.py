@@ -414,14 +414,14 @@ def test_simd_shading_matches_pixel_by_pixel(design, monkeypatch):
     instructions (``kernel_shade_lanes``): groups showing one triangle, only sky, or several
     classes (blended lane by lane) give the pixel-by-pixel kernel's colours."""
     from tcoaster import runtime
-    from tcoaster.kernels import shade
+    from tcoaster.kernels import front, shade
 
     if runtime.ensure_init() != "cpu":
         pytest.skip("the lane-vector shading pass is the CPU's")
     calls = []
-    lanes_kernel = shade.kernel_shade_lanes
-    monkeypatch.setattr(shade, "kernel_shade_lanes",
-                        lambda *a: (calls.append(1), lanes_kernel(*a))[1])
+    for module, name in ((shade, "kernel_shade_lanes"), (front, "kernel_big_shade_lanes")):
+        kernel = getattr(module, name)
+        monkeypatch.setattr(module, name, lambda *a, k=kernel: (calls.append(1), k(*a))[1])
     scene, view, proj, opts = simd_scene()
     simd = Rasterizer(160, 96, design=design)
     pixelwise = Rasterizer(160, 96, design=design)

@@ -309,8 +309,6 @@ class Rasterizer:
             self._clip_pos = ti.Vector.ndarray(4, ti.f32, shape=(self._vertex_cap,))
             self._screen_pos = ti.Vector.ndarray(4, ti.f32, shape=(self._vertex_cap,))
             self._outcode = ti.ndarray(ti.i32, shape=(self._vertex_cap,))
-        kc.kernel_transform(vertices, view_proj.astype(f32), vertices.shape[0], sw, sh,
-                            self._clip_pos, self._screen_pos, self._outcode)
         mesh = (vertices, normals, colors, indices)
         n_threads = runtime.cpu_threads()
         params = np.zeros(self._shade.N_PARAMS, dtype=f32)
@@ -326,7 +324,10 @@ class Rasterizer:
         clip_args = (self._clip_pos, self._screen_pos, self._outcode, indices,
                      vertices.shape[0], n_tris, sw, sh, int(bool(cull_backfaces)),
                      self._tri_screen, self._tri_bary, self._tri_flag, self._tri_bbox)
+        view_proj32 = view_proj.astype(f32)
         if self.design == "tiled":
+            kc.kernel_transform(vertices, view_proj32, vertices.shape[0], sw, sh,
+                                self._clip_pos, self._screen_pos, self._outcode)
             kc.kernel_clip(*clip_args)
             kr.kernel_bin_count(self._tri_screen, self._tri_flag, self._tri_bbox, n_slots,
                                 self.tile_size, self._n_tx, self._n_tiles, self._tile_count)
@@ -343,7 +344,22 @@ class Rasterizer:
         else:
             self._front.kernel_clip_raster(*clip_args, self.big_pixels, self._packed,
                                            self._big_list, self._big_count, vertices, normals,
-                                           colors, params, self._tri_plane)
+                                           colors, view_proj32, params, self._tri_plane)
+        aligned = (self._packed_groups is not None and sys.byteorder == "little"
+                   and out.ctypes.data % 16 == 0)
+        quads = None
+        if aligned:  # the image as [H, 3 W / 16] vectors of 4 words (kernels.shade.quads_2d)
+            quads = out.reshape(self.height, 3 * self.width).view(np.uint32).reshape(
+                self.height, 3 * self.width // 16, 4)
+        if self.design != "tiled" and aligned and self.tile_size % self._raster.LANES == 0:
+            with runtime.lane_vectors():  # big triangles and shading in one launch
+                self._front.kernel_big_shade_lanes(
+                    self._tri_screen, self._tri_bbox, self._big_list, self._big_count,
+                    self.tile_size, n_threads, self._packed, self._packed_groups,
+                    self._tri_plane, self._tri_flag, params, quads)
+            self.last_stats = {"slots": n_slots, "bins": 0}
+            return out
+        if self.design != "tiled":
             if self._packed_groups is not None and self.tile_size % self._raster.LANES == 0:
                 with runtime.lane_vectors():
                     kr.kernel_raster_big(self._tri_screen, self._tri_bbox, self._big_list,
@@ -353,16 +369,14 @@ class Rasterizer:
                 kr.kernel_raster_big(self._tri_screen, self._tri_bbox, self._big_list,
                                      self._big_count, self.tile_size, n_threads, self._packed,
                                      self._no_groups, False)
-        if self.width % 4 == 0 and sys.byteorder == "little" and out.ctypes.data % 4 == 0:
+        if aligned:
+            with runtime.lane_vectors():
+                self._shade.kernel_shade_lanes(self._packed_groups, self._tri_plane,
+                                               self._tri_flag, params, n_threads, quads)
+        elif self.width % 4 == 0 and sys.byteorder == "little" and out.ctypes.data % 4 == 0:
             words = out.reshape(self.height, 3 * self.width).view(np.uint32)
-            if self._packed_groups is not None and out.ctypes.data % 16 == 0:
-                with runtime.lane_vectors():
-                    self._shade.kernel_shade_lanes(
-                        self._packed_groups, self._tri_plane, self._tri_flag, params,
-                        n_threads, words.reshape(self.height, 3 * self.width // 16, 4))
-            else:
-                self._shade.kernel_shade_words(self._packed, self._tri_plane, self._tri_flag,
-                                               self.ssaa, params, n_threads, words)
+            self._shade.kernel_shade_words(self._packed, self._tri_plane, self._tri_flag,
+                                           self.ssaa, params, n_threads, words)
         else:
             self._shade.kernel_shade(self._packed, self._tri_plane, self._tri_flag, self.ssaa,
                                      params, n_threads, out)
