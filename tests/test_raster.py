@@ -416,8 +416,9 @@ def test_simd_shading_matches_pixel_by_pixel(design, monkeypatch):
     from tcoaster import runtime
     from tcoaster.kernels import front, shade
 
-    if runtime.ensure_init() != "cpu":
-        pytest.skip("the lane-vector shading pass is the CPU's")
+    if runtime.ensure_init() != "cpu":  # lane vectors are the CPU's: the other kernels run
+        assert Rasterizer(160, 96, design=design)._packed_groups is None
+        return
     calls = []
     for module, name in ((shade, "kernel_shade_lanes"), (front, "kernel_big_shade_lanes")):
         kernel = getattr(module, name)
