@@ -289,6 +289,9 @@ def func_raster_rect_lanes(tri_screen: ti.template(), slot, x0, y0, x1, y1, tx0,
     inexact (:func:`func_exact_corners`): the pixel-by-pixel path then draws the rect."""
     gx0 = ti.max(x0 - x0 % LANES, tx0)
     gx1 = ti.min(x1 + (LANES - 1 - x1 % LANES), tx1)
+    # the same setup as func_raster_rect, written out: a shared ti.func returning the fifteen
+    # values measured 3-5 % slower frames (interleaved A/B), and here the divisions wait
+    # until the rect is known to take this path
     ax = ti.cast(tri_screen[slot, 0], ti.f64)
     ay = ti.cast(tri_screen[slot, 1], ti.f64)
     bx = ti.cast(tri_screen[slot, 4], ti.f64)
