@@ -51,6 +51,7 @@ def init(arch: str = "cpu", *, quiet: bool = False) -> str:
               "vulkan": [ti.vulkan]}[arch]
     cache = os.environ.get("TCOASTER_CACHE_DIR") or os.path.join(
         os.path.expanduser("~"), ".cache", "tcoaster", "taichi")
+    before = _thread_ids()
     # ti.init prints "[Taichi] Starting on arch=..." on stdout; keep stdout clean for --json.
     with contextlib.redirect_stdout(io.StringIO()):
         ti.init(arch=wanted if len(wanted) > 1 else wanted[0], default_fp=ti.f64,
@@ -60,11 +61,45 @@ def init(arch: str = "cpu", *, quiet: bool = False) -> str:
 
     used = impl.current_cfg().arch
     name = "cpu" if used in (ti.x64, ti.arm64) else str(used).split(".")[-1]
+    if name == "cpu" and os.environ.get("TCOASTER_PIN_THREADS", "1") != "0":
+        _pin_workers([t for t in _thread_ids() if t not in before],
+                     int(impl.current_cfg().cpu_max_num_threads))
     if arch != "cpu" and name == "cpu" and not quiet:
         print(f"tcoaster: warning: no {arch} device available, running on the CPU",
               file=sys.stderr)
     _state["arch"] = name
     return name
+
+
+def _thread_ids() -> list[int]:
+    """This process's thread ids, ascending (Linux; empty elsewhere)."""
+    try:
+        return sorted(int(t) for t in os.listdir(f"/proc/{os.getpid()}/task"))
+    except OSError:
+        return []
+
+
+def _pin_workers(new_threads: list[int], n_workers: int) -> None:
+    """Pin Taichi's CPU worker threads (the last ``n_workers`` threads ``ti.init`` started)
+    one per allowed CPU, round robin.
+
+    Taichi wakes its workers for every parallel loop; Linux tends to wake them on the waking
+    thread's CPU and spreads them only later, so on this project's 2-vCPU machine the two
+    workers of a short loop often ran one after the other (each took ~half of the process's
+    CPU time while a frame's wall time equalled one worker's). Pinned, frames rendered 1.11x
+    faster (interleaved blocks of frames, one process). Set ``TCOASTER_PIN_THREADS=0`` to
+    leave the threads to the scheduler (e.g. when other jobs pin or load the same cores).
+    """
+    if not hasattr(os, "sched_setaffinity"):
+        return
+    cpus = sorted(os.sched_getaffinity(0))
+    if len(cpus) < 2:
+        return
+    for i, tid in enumerate(new_threads[-n_workers:] if n_workers > 0 else []):
+        try:
+            os.sched_setaffinity(tid, {cpus[i % len(cpus)]})
+        except OSError:  # the thread is gone or the CPU set changed: leave it to the scheduler
+            pass
 
 
 @contextlib.contextmanager
