@@ -13,8 +13,7 @@ triangle) to find the few thousand drawn ones.
 import taichi as ti
 
 from .clip import VERTEX_BLOCK, func_clip_triangle, func_transform_block
-from .raster import (func_big_tile, func_raster_rect, func_split_count, func_split_item,
-                     func_tile_count, keys_2d)
+from .raster import func_big_pass, func_raster_rect, func_split_count, func_split_item, keys_2d
 from .shade import func_shade_row_lanes, func_slot_planes, plane_1d, quads_2d
 from .types import f32_1d, f32_2d, i32_1d, i32_2d, i64_2d, vf3_1d, vf4_1d, vi3_1d
 
@@ -64,14 +63,8 @@ def kernel_big_shade_lanes(tri_screen: f32_2d, tri_bbox: i32_2d, big_list: i32_1
     (:func:`tcoaster.kernels.raster.kernel_raster_big` with ``lanes``), then the shading
     (:func:`tcoaster.kernels.shade.kernel_shade_lanes`), as two parallel loops of one launch
     (each launch costs ~0.2 ms here)."""
-    n_tiles = func_tile_count(packed, tile_size)
-    n_iter = func_split_count(n_tiles, n_threads)
-    for it in range(n_iter):
-        tile = func_split_item(it, n_iter, n_threads)
-        if tile < n_tiles:
-            func_big_tile(tile, tri_screen, tri_bbox, big_list, big_count, tile_size, packed,
-                          packed_groups, True)
-    big_count[0] = 0  # a serial task between the two loops
+    func_big_pass(tri_screen, tri_bbox, big_list, big_count, tile_size, n_threads, packed,
+                  packed_groups, True)
     n_rows = func_split_count(image.shape[0], n_threads)
     for it in range(n_rows):
         y = func_split_item(it, n_rows, n_threads)

@@ -399,6 +399,17 @@ def kernel_raster_big(tri_screen: f32_2d, tri_bbox: i32_2d, big_list: i32_1d,
     next frame. With ``lanes`` (compiled under :func:`tcoaster.runtime.lane_vectors`;
     ``packed_groups`` is ``packed`` viewed as :data:`keys_2d`; tile edges multiples of
     ``LANES``) the tiles go ``LANES`` pixels per step (:func:`func_raster_rect_lanes`)."""
+    func_big_pass(tri_screen, tri_bbox, big_list, big_count, tile_size, n_threads, packed,
+                  packed_groups, lanes)
+
+
+@ti.func
+def func_big_pass(tri_screen: ti.template(), tri_bbox: ti.template(), big_list: ti.template(),
+                  big_count: ti.template(), tile_size, n_threads, packed: ti.template(),
+                  packed_groups: ti.template(), lanes: ti.template()):
+    """:func:`kernel_raster_big`'s body: a parallel loop over the tiles when called at a
+    kernel's top level (Taichi inlines functions before it parallelizes the outermost
+    loops), then a serial task that empties the list."""
     n_tiles = func_tile_count(packed, tile_size)
     n_iter = func_split_count(n_tiles, n_threads)
     for it in range(n_iter):
