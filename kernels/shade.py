@@ -4,7 +4,8 @@ Reads the visibility buffer and slot buffer described in :mod:`tcoaster.kernels.
 """
 import taichi as ti
 
-from .raster import INDEX_MASK, func_empty, func_f, func_split_count, func_split_item
+from .raster import (INDEX_MASK, LANES, func_empty, func_f, func_split_count, func_split_item,
+                     keys_2d)
 from .types import f32_1d, f32_2d, i32_1d, i32_2d, i64_2d, u8_3d, u32_2d, vf3_1d, vi3_1d
 
 @ti.func
@@ -311,8 +312,8 @@ def kernel_shade_words(packed: i64_2d, tri_plane: plane_1d, tri_flag: i32_1d,
             image[y, 3 * x4 + 2] = w2
 
 
-#: Pixels per step of :func:`kernel_shade_lanes` (one AVX register of float32).
-LANES = 8
+#: Pixels per step of :func:`kernel_shade_lanes` (one AVX register of float32): the raster
+#: module's ``LANES``, so both view the visibility buffer as the same key vectors.
 
 
 @ti.func
@@ -419,12 +420,10 @@ def func_class(key) -> ti.i32:
     return c
 
 
-#: The visibility buffer as ``[H, W / LANES]`` vectors of ``LANES`` keys (the same memory
-#: as ``[H, W]`` int64) and the image as ``[H, 3 W / 16]`` vectors of 4 uint32 words (the
-#: same memory as ``[H, W, 3]`` uint8): :func:`kernel_shade_lanes` loads and stores whole
-#: vectors. Taichi 1.7 emits aligned vector instructions for them, so the host must align the
-#: arrays to the vector size (64 and 16 bytes; a plane row to 128).
-keys_2d = ti.types.ndarray(dtype=ti.types.vector(LANES, ti.i64), ndim=2)
+#: The image as ``[H, 3 W / 16]`` vectors of 4 uint32 words (the same memory as ``[H, W, 3]``
+#: uint8; the visibility buffer is ``raster.keys_2d``): :func:`kernel_shade_lanes` loads and
+#: stores whole vectors. Taichi 1.7 emits aligned vector instructions for them, so the host
+#: must align the arrays to the vector size (64 and 16 bytes; a plane row to 128).
 quads_2d = ti.types.ndarray(dtype=ti.types.vector(4, ti.u32), ndim=2)
 
 
