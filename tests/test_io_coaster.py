@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import io
+import math
 import os
 import stat
 import time
@@ -234,14 +235,14 @@ def test_format_closed_and_behaviours_exactly():
     segs = (Segment((0, 0, 0), (10, 0, 0), (10, 0, 5), (10, 0, 10), roll_deg=-0.0,
                     behavior=Behavior("station", friction=0.25, max_speed=3, min_speed=1)),
             Segment((10, 0, 10), (10, 0, 20), (0, 5, 20), (0, 0, 0), roll_deg=12.5,
-                    draw="none", behavior=Behavior("boost", force=1e16), support=0.1))
+                    draw="none", behavior=Behavior("boost", force=1.5e7), support=0.1))
     track = Track("Loop de loop", segs, closed=True, up_vector=(0, 2, -0.0),
-                  initial_train_position=1e15, style="wood")
+                  initial_train_position=1e6 + 0.5, style="wood")
     assert format_track(track) == (
         "Loop de loop\n"
         "closed\n"
         "upVector 0 2 0\n"
-        "initialTrainPosition 1000000000000000.0\n"
+        "initialTrainPosition 1000000.5\n"
         "rollerCoasterStyle wood\n"
         "\n"
         "seg bezier\n"
@@ -251,7 +252,7 @@ def test_format_closed_and_behaviours_exactly():
         "\n"
         "seg bezier\n"
         "10 0 10 10 0 20 0 0 0 0 5 20 12.5\n"
-        "none boost 1e+16\n"
+        "none boost 15000000\n"
         "support 0.1\n")
     assert parse_track(format_track(track)) == track
 
@@ -301,16 +302,19 @@ def test_package_level_read_and_write(tmp_path):
 # -- property tests -------------------------------------------------------------------------
 # No subnormal numbers: once Taichi is initialized (conftest), the process flushes them to
 # zero (FTZ/DAZ), even in float("5e-324").
-_special = st.sampled_from([0.0, -0.0, 1e-300, 2.2250738585072014e-308, 1e15, 1e16,
-                            -1234567.891, 0.1, 1 / 3])
+# Within the documented ranges (docs/track-format.md, "Ranges"): coordinates within +-1e5 m.
+_special = st.sampled_from([0.0, -0.0, 1e-300, 2.2250738585072014e-308, 1e5, -1e5,
+                            -12345.6789, 0.1, 1 / 3])
 coords = st.one_of(st.integers(-1000, 1000).map(float),
-                   st.floats(-1e6, 1e6, allow_nan=False, allow_infinity=False,
+                   st.floats(-1e5, 1e5, allow_nan=False, allow_infinity=False,
                              allow_subnormal=False), _special)
 vectors = st.tuples(coords, coords, coords)
-non_negative = st.one_of(st.integers(0, 10_000).map(float),
-                         st.floats(0.0, 1e300, allow_nan=False, allow_infinity=False,
+non_negative = st.one_of(st.integers(0, 100).map(float),
+                         st.floats(0.0, 100.0, allow_nan=False, allow_infinity=False,
                                    allow_subnormal=False),
-                         st.sampled_from([-0.0, 1e-300, 0.1]))
+                         st.sampled_from([-0.0, 1e-300, 0.1, 100.0]))
+positions = st.one_of(non_negative, st.floats(0.0, 1e7, allow_subnormal=False),
+                      st.sampled_from([1e7, 9999999.999999998]))
 word_chars = st.characters(blacklist_categories=("Cc", "Cs", "Zs", "Zl", "Zp"),
                            blacklist_characters="#\ufeff")
 words = st.text(word_chars, min_size=1, max_size=12).filter(
@@ -337,19 +341,23 @@ def tracks(draw, max_segments: int = 6):
         aux_start, aux_end = draw(vectors), draw(vectors)
         end = first if closed and i == n - 1 else draw(vectors)
         assume(not point == aux_start == aux_end == end)
+        assume(math.dist(point, aux_start) + math.dist(aux_start, aux_end)
+               + math.dist(aux_end, end) >= 1e-3)
+        assume(all(h == 0.0 or h >= 1e-9 for h in (math.dist(point, aux_start),
+                                                    math.dist(aux_end, end))))
         segments.append(Segment(point, aux_start, aux_end, end,
-                                roll_deg=draw(st.one_of(coords, st.floats(-1e300, 1e300,
-                                                                   allow_subnormal=False))),
+                                roll_deg=draw(st.one_of(st.floats(-3600, 3600, allow_subnormal=False),
+                                                        st.sampled_from([3600.0, -3600.0, 0.1]))),
                                 draw=draw(st.one_of(st.sampled_from(["track", "none"]), words)),
                                 behavior=draw(behaviors()),
                                 support=draw(st.one_of(st.none(),
                                                        st.floats(0.0, 1.0, allow_subnormal=False),
                                                        st.sampled_from([0.0, 1.0, -0.0])))))
         jitter = draw(st.sampled_from([0.0, 0.0, 4e-7]))  # within the chain tolerance
-        point = (end[0] + jitter, end[1], end[2])
+        point = (end[0] - jitter if end[0] > 0 else end[0] + jitter, end[1], end[2])
     try:
         return Track(draw(names), tuple(segments), closed=closed, up_vector=draw(vectors),
-                     initial_train_position=draw(non_negative), style=draw(words))
+                     initial_train_position=draw(positions), style=draw(words))
     except TrackError:
         assume(False)
 
@@ -484,7 +492,43 @@ ERROR_CASES = [
     ("truncated after behaviour", with_lines({15: None}), 15, "support", ["end of file"]),
     ("truncated, trailing blank lines", with_lines({15: None}) + "\n\n", 17, "support",
      ["end of file"]),
+    # ranges (docs/track-format.md, "Ranges")
+    ("coordinate 1e155 gap", with_lines({13: "1e155 0 0 25 0 0 40 0 0 35 0 0 0"}), 13, "start",
+     ["within +-100000 m", "'1e155'"]),
+    ("aux point 1e308", with_lines({13: "20 0 0 1e308 0 0 40 0 0 35 0 0 0"}), 13, "aux_start",
+     ["within +-100000 m"]),
+    ("coordinate just outside", with_lines({13: "20 0 0 25 0 0 40 0 100000.001 35 0 0 0"}),
+     13, "end", ["within +-100000 m"]),
+    ("points 1e-200 apart", with_lines({13: "20 0 0 20 0 1e-200 20 0 2e-200 20 0 3e-200 0"}),
+     13, "points", ["at least 1 mm"]),
+    ("underflow to zero", with_lines({13: "20 0 0 25 0 1e-400 40 0 0 35 0 0 0"}), 13,
+     "aux_start", ["'1e-400'", "magnitude of at least"]),
+    ("tiny handle", with_lines({13: "20 0 0 20 0 1e-12 40 0 0 35 0 0 0"}), 13, "aux_start",
+     ["at least 1e-09 m"]),
+    ("roll too large", with_lines({13: "20 0 0 25 0 0 40 0 0 35 0 0 3600.5"}), 13, "roll",
+     ["3600"]),
+    ("friction too large", with_lines({14: "track brake 101 3"}), 14, "friction",
+     ["[0, 100]"]),
+    ("speed too large", with_lines({14: "track brake 0.5 1e9"}), 14, "max_speed",
+     ["[0, 1000] m/s"]),
+    ("force too large", with_lines({14: "track boost 1e12"}), 14, "force", ["1e+08"]),
+    ("position too large", with_lines({4: "initialTrainPosition 1e8"}), 4,
+     "initialTrainPosition", ["1e+07"]),
+    ("up vector too large", with_lines({3: "upVector 0 1e200 0"}), 3, "upVector",
+     ["within +-100000 m"]),
 ]
+
+
+@pytest.mark.parametrize("value", ["1e5", "-100000", "99999.999"])
+def test_coordinates_at_the_range_edge_read(value):
+    track = parse_track(with_lines({13: f"20 0 0 25 0 0 40 0 0 35 {value} 0 0"}))
+    assert track.segments[1].aux_end[1] == float(value)
+
+
+def test_smallest_segment_and_handle_read():
+    # a 1 mm segment with a 1 nm handle is inside the ranges
+    track = parse_track(with_lines({13: "20 0 0 20.000000001 0 0 20.001 0 0 20.0009 0 0 0"}))
+    assert track.segments[1].end == (20.001, 0.0, 0.0)
 
 
 @pytest.mark.parametrize("text, line, field, words",

@@ -32,8 +32,8 @@ import re
 from typing import BinaryIO, Iterable, Iterator, NoReturn
 
 from ..errors import TrackError, TrackFormatError
-from .model import (BEHAVIOR_PARAMS, CHAIN_TOLERANCE_M, PARAM_ORDER, ROLL_INTERPOLATIONS,
-                    Behavior, Segment, Track)
+from .model import (BEHAVIOR_PARAMS, CHAIN_TOLERANCE_M, MAX_COORDINATE_M, PARAM_ORDER,
+                    ROLL_INTERPOLATIONS,                     Behavior, Segment, Track)
 from ..atomic import atomic_write_text
 
 #: Longest line accepted, in bytes, without its line terminator.
@@ -44,6 +44,10 @@ MAX_SEGMENTS = 1_000_000
 MAX_LINES = 20 * MAX_SEGMENTS
 
 # Strict decimal floats: no nan/inf, no underscores, no hex, ASCII digits only.
+_NONZERO_DIGIT = re.compile(r"[1-9]")
+#: The smallest non-zero magnitude a number in a file may have (a double's normal range;
+#: below it a value would underflow to 0, and subnormals are flushed to 0 once Taichi runs).
+_SMALLEST = 2.2250738585072014e-308
 _NUMBER = re.compile(r"[+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
 # Control characters that are not whitespace: the mark of binary content.
 _BINARY = re.compile(r"[\x00-\x08\x0e-\x1b\x7f]")
@@ -164,6 +168,10 @@ class _Parser:
         value = float(token)
         if not math.isfinite(value):
             self.fail(line, field, f"a finite decimal number{what}", _quote(token))
+        if abs(value) < _SMALLEST and _NONZERO_DIGIT.search(token.split("e")[0].split("E")[0]):
+            # 1e-400 would read as 0 (and subnormals are flushed to 0 once Taichi runs)
+            self.fail(line, field, f"0 or a magnitude of at least {_SMALLEST!r}{what}",
+                      _quote(token))
         return value
 
     def from_track_error(self, err: TrackError, lines: dict[str, int] | None = None) -> NoReturn:
@@ -251,7 +259,11 @@ class _Parser:
         for i, tok in enumerate(toks):
             field = _POINT_FIELDS[i // 3] if i < 12 else "roll"
             what = f" for {field} {'xyz'[i % 3]}" if i < 12 else " for roll (degrees)"
-            values.append(self.number(tok, p_line, field, what))
+            value = self.number(tok, p_line, field, what)
+            if i < 12 and abs(value) > MAX_COORDINATE_M:
+                self.fail(p_line, field, f"a coordinate within +-{MAX_COORDINATE_M:g} m{what}",
+                          _quote(tok))
+            values.append(value)
         start, aux_start, end, aux_end = (tuple(values[i:i + 3]) for i in (0, 3, 6, 9))
         roll = values[12]
         lines = {"points": p_line}

@@ -50,6 +50,21 @@ G1_TOLERANCE_DEG = 0.1
 #: Values of ``Track.roll_interpolation`` (the file's ``rollInterpolation`` header line).
 ROLL_INTERPOLATIONS: tuple[str, ...] = ("linear", "smooth")
 
+# -- physical ranges (docs/track-format.md, "Ranges"): outside them a value is an error ---------
+#: Largest |coordinate| of a control point or the up vector (m): 100 km around the origin.
+MAX_COORDINATE_M = 1e5
+#: Shortest segment: the control polygon (an upper bound of the arc length) is at least 1 mm.
+MIN_SEGMENT_M = 1e-3
+#: An auxiliary point is on its key point or at least this far from it (m).
+MIN_HANDLE_M = 1e-9
+#: Largest |roll| one segment may add (degrees): ten full turns.
+MAX_ROLL_DEG = 3600.0
+#: Largest initial train position (m).
+MAX_TRAIN_POSITION_M = 1e7
+#: Largest value of each behaviour parameter, in its unit.
+PARAM_MAX: dict[str, float] = {"friction": 100.0, "max_speed": 1000.0, "min_speed": 1000.0,
+                               "force": 1e8}
+
 
 def _printable(text: str) -> bool:
     """No control characters and no byte-order mark: what a one-line text file can hold."""
@@ -71,6 +86,10 @@ def _vec3(value: Iterable[float], name: str) -> Vec3:
     if not all(math.isfinite(v) for v in items):
         raise TrackError(f"{name} must be finite", field=name, expected="finite numbers",
                          found=str(items))
+    if any(abs(v) > MAX_COORDINATE_M for v in items):
+        raise TrackError(f"{name} lies outside +-{MAX_COORDINATE_M:g} m", field=name,
+                         expected=f"coordinates within +-{MAX_COORDINATE_M:g} m",
+                         found=_fmt(items))
     return items  # type: ignore[return-value]
 
 
@@ -116,9 +135,11 @@ class Behavior:
                 raise TrackError(f"behaviour {self.kind} needs {name}", field=name,
                                  expected="a number", found="nothing")
             value = _number(value, name)
-            if not math.isfinite(value) or value < 0.0:
-                raise TrackError(f"{name} must be finite and >= 0", field=name,
-                                 expected="a finite number >= 0", found=repr(value))
+            top = PARAM_MAX[name]
+            if not math.isfinite(value) or value < 0.0 or value > top:
+                unit = f" {PARAM_UNITS[name]}" if PARAM_UNITS[name] else ""
+                raise TrackError(f"{name} must lie in [0, {top:g}]{unit}", field=name,
+                                 expected=f"a number in [0, {top:g}]{unit}", found=repr(value))
             object.__setattr__(self, name, value)
 
     @property
@@ -183,9 +204,9 @@ class Segment:
         for name in ("start", "aux_start", "aux_end", "end"):
             object.__setattr__(self, name, _vec3(getattr(self, name), name))
         roll = _number(self.roll_deg, "roll")
-        if not math.isfinite(roll):
-            raise TrackError("roll must be finite", field="roll", expected="a finite number",
-                             found=repr(roll))
+        if not math.isfinite(roll) or abs(roll) > MAX_ROLL_DEG:
+            raise TrackError(f"roll must lie within +-{MAX_ROLL_DEG:g} degrees", field="roll",
+                             expected=f"degrees within +-{MAX_ROLL_DEG:g}", found=repr(roll))
         object.__setattr__(self, "roll_deg", roll)
         if not isinstance(self.draw, str) or not self.draw or not _printable(self.draw) or \
                 any(c.isspace() or c == "#" for c in self.draw):
@@ -201,6 +222,19 @@ class Segment:
             raise TrackError("degenerate segment: all four points are equal", field="points",
                              expected="a curve of non-zero length",
                              found=f"all points at {self.start}")
+        polygon = (_dist(self.start, self.aux_start) + _dist(self.aux_start, self.aux_end)
+                   + _dist(self.aux_end, self.end))
+        if polygon < MIN_SEGMENT_M:
+            raise TrackError("segment shorter than 1 mm", field="points",
+                             expected=f"a segment at least {MIN_SEGMENT_M * 1e3:g} mm long",
+                             found=f"a control polygon of {polygon:.3g} m")
+        for key, aux, side in ((self.start, self.aux_start, "aux_start"),
+                               (self.end, self.aux_end, "aux_end")):
+            handle = _dist(key, aux)
+            if 0.0 < handle < MIN_HANDLE_M:
+                raise TrackError(f"{side} is {handle:.3g} m from its key point", field=side,
+                                 expected=f"on its key point or at least {MIN_HANDLE_M:g} m "
+                                          "from it", found=f"{handle:.3g} m")
 
     def points(self) -> np.ndarray:
         """Control points as a ``(4, 3)`` float64 array in Bézier order."""
@@ -290,9 +324,10 @@ class Track:
             raise TrackError("unknown roll interpolation", field="rollInterpolation",
                              expected="'linear' or 'smooth'", found=repr(self.roll_interpolation))
         pos = _number(self.initial_train_position, "initialTrainPosition")
-        if not math.isfinite(pos) or pos < 0.0:
-            raise TrackError("initial train position must be finite and >= 0",
-                             field="initialTrainPosition", expected="a finite number >= 0",
+        if not math.isfinite(pos) or pos < 0.0 or pos > MAX_TRAIN_POSITION_M:
+            raise TrackError("initial train position must lie in [0, 1e7] m",
+                             field="initialTrainPosition",
+                             expected=f"a number >= 0 and <= {MAX_TRAIN_POSITION_M:g} (metres)",
                              found=repr(pos))
         object.__setattr__(self, "initial_train_position", pos)
         up = _vec3(self.up_vector, "upVector")
@@ -319,7 +354,7 @@ class Track:
                     segment=len(self.segments) - 1, field="end",
                     expected=f"the first start {_fmt(self.segments[0].start)}",
                     found=f"{_fmt(self.segments[-1].end)} ({gap:.6g} m away)")
-        norm = math.sqrt(sum(c * c for c in up))
+        norm = math.hypot(*up)
         if norm < 1e-12:
             raise TrackError("the up vector is zero", field="upVector",
                              expected="a non-zero vector", found=_fmt(up))
