@@ -13,21 +13,50 @@ Taichi; the first kernel call does (see :mod:`tcoaster.runtime`).
 """
 from __future__ import annotations
 
-from importlib.metadata import PackageNotFoundError, version as _version
+from importlib import import_module as _import_module
 
-from . import geometry, optimize, physics, track
-from .errors import OptionError, TcoasterError, TrackError, TrackFormatError
-from .geometry import TrackTable, build_table
-from .optimize import autobank
-from .physics import Car, Results, SimParams, Train, Variants, simulate
-from .track import BEHAVIORS, Behavior, Segment, Track, read_track, write_track
 
-try:
-    __version__ = _version("tcoaster")
-except PackageNotFoundError:  # running from a source tree that is not installed
-    __version__ = "0.1.0"
+def _package_version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("tcoaster")
+    except PackageNotFoundError:  # running from a source tree that is not installed
+        return "0.1.0"
+
+# The re-exports load on first use (PEP 562), so ``import tcoaster`` -- and the command line,
+# which must install its Ctrl-C handling before anything heavy -- starts in milliseconds.
+_EXPORTS = {
+    "OptionError": "errors", "TcoasterError": "errors", "TrackError": "errors",
+    "TrackFormatError": "errors",
+    "TrackTable": "geometry", "build_table": "geometry",
+    "autobank": "optimize",
+    "Car": "physics", "Results": "physics", "SimParams": "physics", "Train": "physics",
+    "Variants": "physics", "simulate": "physics",
+    "BEHAVIORS": "track", "Behavior": "track", "Segment": "track", "Track": "track",
+    "read_track": "track", "write_track": "track",
+}
+_SUBPACKAGES = ("geometry", "optimize", "physics", "track")
 
 __all__ = ["BEHAVIORS", "Behavior", "Car", "OptionError", "Results", "Segment", "SimParams",
            "TcoasterError", "Track", "TrackError", "TrackFormatError", "TrackTable", "Train",
            "Variants", "__version__", "autobank", "build_table", "geometry", "optimize",
            "physics", "read_track", "simulate", "track", "write_track"]
+
+
+def __getattr__(name: str):
+    if name == "__version__":
+        globals()[name] = value = _package_version()
+        return value
+    if name in _SUBPACKAGES:
+        return _import_module(f".{name}", __name__)
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'tcoaster' has no attribute {name!r}")
+    value = getattr(_import_module(f".{module}", __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(__all__))

@@ -6,34 +6,109 @@ then ``os.replace`` puts it in place in one step. If anything fails before that 
 exception in the caller's code, a full disk, Ctrl-C), the temporary file is removed and the
 original file, if any, keeps its old content.
 
-A symbolic link as the target is followed: the file it points to is replaced and the link stays.
-A replaced file keeps its permission bits; a new file gets the usual ``0o666 & ~umask``.
+A symbolic link as the target is followed: the file it points to is replaced and the link stays;
+a link loop is an error. A replaced file keeps its permission bits; a new file gets the usual
+``0o666 & ~umask``. What is not a regular file is never replaced: a character device
+(``/dev/null``, ``/dev/stdout``) or a FIFO is written through, as ``open`` would; a directory,
+a socket or a block device is an error. Every ``OSError`` names the path the caller gave, never
+the temporary file.
+
+The temporary file is ``.NAME.tcoaster-tmp.PID.RANDOM`` (NAME shortened so the whole name fits
+the usual 255-byte limit). A process killed in the middle of a write leaves it behind; the next
+write to the same target removes such files whose process no longer runs.
 """
 from __future__ import annotations
 
 import contextlib
+import errno
 import os
 import secrets
 import stat
 from typing import IO, Iterator
 
+_TEMP_TAG = ".tcoaster-tmp."
+_MAX_NAME_BYTES = 255
+
 _TEXT_MODES = ("w", "wt")
 _BINARY_MODES = ("wb",)
+
+
+def _temp_prefix(base: str) -> str:
+    """``.BASE.tcoaster-tmp.`` with BASE cut so that the temp name fits 255 bytes."""
+    room = _MAX_NAME_BYTES - len(_TEMP_TAG) - 1 - 24  # '.', pid (<= 10) + '.' + 12 hex + slack
+    raw = base.encode("utf-8", "surrogateescape")[:room]
+    return "." + raw.decode("utf-8", "ignore") + _TEMP_TAG
+
+
+def _process_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except (PermissionError, OSError):
+        return True
+    return True
+
+
+def _remove_stale_temps(directory: str, prefix: str) -> None:
+    """Remove temp files of this target left by processes that no longer run."""
+    try:
+        names = os.listdir(directory or ".")
+    except OSError:
+        return
+    for name in names:
+        if not name.startswith(prefix):
+            continue
+        pid_text = name[len(prefix):].split(".", 1)[0]
+        if pid_text.isdigit() and int(pid_text) != os.getpid() \
+                and not _process_alive(int(pid_text)):
+            _remove_quietly(os.path.join(directory, name))
 
 
 def _create_temp(target: str) -> tuple[int, str]:
     """Create a new, empty temporary file next to ``target``; return its descriptor and path."""
     directory, base = os.path.split(target)
+    prefix = _temp_prefix(base)
+    _remove_stale_temps(directory, prefix)
     flags = os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_BINARY", 0) \
         | getattr(os, "O_CLOEXEC", 0)
     for _ in range(100):
-        tmp = os.path.join(directory, f".{base}.{secrets.token_hex(6)}.tmp")
+        tmp = os.path.join(directory, f"{prefix}{os.getpid()}.{secrets.token_hex(6)}")
         try:
             # mode 0o666 lets the umask decide, as for a plain open(); mkstemp would force 0o600
             return os.open(tmp, flags, 0o666), tmp
         except FileExistsError:
             continue
-    raise FileExistsError(f"could not create a temporary file next to {target!r}")
+    raise FileExistsError(errno.EEXIST, "could not create a temporary file next to it", target)
+
+
+def _target(path: str) -> tuple[str, bool]:
+    """The file to write (symlinks followed) and whether to write it through (not replace it).
+
+    Raises ``OSError`` naming ``path`` for a link loop, a directory, a socket or a block device.
+    """
+    try:
+        info = os.stat(path)
+    except FileNotFoundError:
+        info = None
+    except OSError as err:  # ELOOP, ENAMETOOLONG, ENOTDIR, EACCES, ...
+        raise OSError(err.errno, err.strerror, path) from None
+    if info is None:
+        try:
+            os.lstat(path)  # a dangling link: write the file it points to
+        except FileNotFoundError:
+            return os.path.abspath(path), False
+        except OSError as err:
+            raise OSError(err.errno, err.strerror, path) from None
+        return os.path.realpath(path), False
+    mode = info.st_mode
+    if stat.S_ISREG(mode):
+        return os.path.realpath(path), False
+    if stat.S_ISCHR(mode) or stat.S_ISFIFO(mode):
+        return path, True
+    if stat.S_ISDIR(mode):
+        raise IsADirectoryError(errno.EISDIR, "Is a directory", path)
+    raise OSError(errno.EINVAL, "not a regular file, a character device or a FIFO", path)
 
 
 def _remove_quietly(path: str) -> None:
@@ -95,8 +170,21 @@ def atomic_open(path: str | os.PathLike, mode: str = "w", *, encoding: str = "ut
     """
     if mode not in _TEXT_MODES + _BINARY_MODES:
         raise ValueError(f"atomic_open: mode must be one of 'w', 'wt', 'wb', not {mode!r}")
-    target = os.path.realpath(os.fspath(path))
-    fd, tmp = _create_temp(target)
+    given = os.fspath(path)
+    target, through = _target(given)
+    if through:  # a device or a FIFO: nothing to replace, write as open() would
+        try:
+            handle = open(target, mode, **({} if mode in _BINARY_MODES else
+                                           {"encoding": encoding, "newline": newline}))
+        except OSError as err:
+            raise OSError(err.errno, err.strerror, given) from None
+        with handle:
+            yield handle
+        return
+    try:
+        fd, tmp = _create_temp(target)
+    except OSError as err:
+        raise OSError(err.errno, err.strerror or " ".join(str(err).split()), given) from None
     try:
         if mode in _BINARY_MODES:
             handle = os.fdopen(fd, "wb")
@@ -107,12 +195,18 @@ def atomic_open(path: str | os.PathLike, mode: str = "w", *, encoding: str = "ut
         _remove_quietly(tmp)
         raise
     try:
-        with handle:
-            yield handle
-            handle.flush()
-            os.fsync(handle.fileno())
-        _copy_mode(target, tmp)
-        os.replace(tmp, target)
+        try:
+            with handle:
+                yield handle
+                handle.flush()
+                os.fsync(handle.fileno())
+            _copy_mode(target, tmp)
+            os.replace(tmp, target)
+        except OSError as err:
+            if err.filename in (tmp, target, None):  # the caller's own errors keep their name
+                reason = err.strerror or " ".join(str(err).split())
+                raise OSError(err.errno, reason, given) from None
+            raise
     except BaseException:
         _remove_quietly(tmp)
         raise

@@ -33,13 +33,16 @@ def resolve_track(arg: str | os.PathLike) -> Path:
         Neither a file nor a bundled track.
     """
     path = Path(arg)
-    if path.exists():
+    if path.exists() and not path.is_dir():
         return path
     tracks = bundled_tracks()
     name = str(arg)
     if name.endswith(".coaster"):
         name = name[: -len(".coaster")]
-    if name in tracks:
-        return tracks[name]
+    if name in tracks and os.sep not in str(arg):
+        return tracks[name]  # a bare name: a bundled track unless a *file* of that name exists
+    if path.is_dir():
+        text = repr(str(arg)) if any(ord(c) < 32 for c in str(arg)) else str(arg)
+        raise OptionError(f"TRACK: {text} is a directory, not a track file")
     raise OptionError(f"TRACK: no such file or bundled track {str(arg)!r} "
                       f"(bundled: {', '.join(sorted(tracks)) or 'none'})")

@@ -708,7 +708,7 @@ def test_stops_reading_at_first_error():
 
 # -- atomic writes --------------------------------------------------------------------------
 def _leftovers(directory):
-    return sorted(p.name for p in directory.iterdir() if p.name.endswith(".tmp"))
+    return sorted(p.name for p in directory.iterdir() if ".tcoaster-tmp." in p.name)
 
 
 def test_atomic_write_text_and_bytes(tmp_path):

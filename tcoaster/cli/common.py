@@ -71,3 +71,90 @@ def print_json(obj) -> None:
     import json
 
     print(json.dumps(_json_safe(obj), allow_nan=False))
+
+
+def quote_path(path) -> str:
+    """A path for a one-line message: as typed, or quoted (``repr``) when it holds a newline or
+    another control character."""
+    text = str(path)
+    if any(ord(c) < 32 or ord(c) == 127 for c in text):
+        return repr(text)
+    return text
+
+
+def os_error_text(err: OSError) -> str:
+    """``PATH: reason`` for an ``OSError``, naming the user's path on one line."""
+    reason = err.strerror or " ".join(str(err).split()) or type(err).__name__
+    if err.filename is None:
+        return reason
+    return f"{quote_path(err.filename)}: {reason}"
+
+
+#: Arguments that name files a command reads, and the option that names each.
+INPUT_ARGS = {"track": "TRACK", "csv": "CSV", "spec": "SPEC", "style": "--style",
+              "camera_path": "--camera-path"}
+#: Arguments that name files a command writes, and the option that names each.
+OUTPUT_ARGS = {"output": "-o", "trace": "--trace", "log": "--log", "plot": "--plot",
+               "report": "--report", "schematic": "--schematic",
+               "dump_cameras": "--dump-cameras"}
+
+
+def _input_files(args) -> list[tuple[str, str]]:
+    import os
+
+    found = []
+    for name, option in INPUT_ARGS.items():
+        value = getattr(args, name, None)
+        if not isinstance(value, str) or not value:
+            continue
+        if name == "track" and not os.path.exists(value):
+            from ..resources import bundled_tracks
+
+            bundled = bundled_tracks().get(value.removesuffix(".coaster"))
+            if bundled is not None:
+                found.append((option, str(bundled)))
+            continue
+        if os.path.isfile(value):
+            found.append((option, value))
+    return found
+
+
+def _same(a: str, b: str) -> bool:
+    import os
+
+    try:
+        return os.path.samefile(a, b)
+    except OSError:
+        return os.path.realpath(a) == os.path.realpath(b)
+
+
+def check_outputs(args) -> None:
+    """Refuse, before any work, an output that would overwrite an input of the same command
+    (``simulate T --trace T``, ``export T -o T``, ``import a.csv -o a.csv``) or that two
+    outputs name the same file. ``--in-place``, where a command has it, is the explicit way to
+    replace the input.
+
+    Raises
+    ------
+    OptionError
+        Naming both options and the file.
+    """
+    from ..errors import OptionError
+
+    outputs = [(option, value) for name, option in OUTPUT_ARGS.items()
+               if isinstance(value := getattr(args, name, None), str) and value and value != "-"]
+    if not outputs:
+        return
+    in_place = bool(getattr(args, "in_place", False))
+    inputs = _input_files(args)
+    for out_option, out in outputs:
+        for in_option, path in inputs:
+            if not in_place and _same(out, path):
+                raise OptionError(f"{out_option} {quote_path(out)} is the input {in_option} "
+                                  f"{quote_path(path)}: refusing to overwrite it (write to "
+                                  "another file)")
+    for i, (option_a, a) in enumerate(outputs):
+        for option_b, b in outputs[i + 1:]:
+            if _same(a, b):
+                raise OptionError(f"{option_a} and {option_b} name the same file "
+                                  f"{quote_path(a)}")

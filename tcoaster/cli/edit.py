@@ -298,6 +298,7 @@ def cmd_edit(args: argparse.Namespace) -> int:
     """Run ``tcoaster edit``; raises :class:`TcoasterError` on any problem (nothing written)."""
     from .. import runtime
     from ..track.coaster import read_track, write_track
+    from .common import check_outputs
     from ..resources import resolve_track
 
     tokens = _extract_options(list(args.ops), args)
@@ -307,6 +308,7 @@ def cmd_edit(args: argparse.Namespace) -> int:
         raise OptionError("edit: give either -o OUT or --in-place, not both")
     if not args.in_place and args.output is None:
         raise OptionError("edit: give -o OUT (a new file) or --in-place (replace TRACK)")
+    check_outputs(args)  # -o onto TRACK itself: that is what --in-place is for
     if args.in_place:
         if not Path(args.track).is_file():
             raise OptionError(f"edit: --in-place needs a track file, found {args.track!r} "

@@ -9,12 +9,13 @@ import argparse
 import sys
 from typing import Callable, Sequence
 
-from .. import __version__
 from ..errors import TcoasterError
-from .common import EXIT_ERROR, EXIT_OK, add_arch
+from .common import EXIT_ERROR, EXIT_OK, add_arch, check_outputs, os_error_text
 
 #: Exit code of an unexpected exception (a bug); 1 is `validate`'s findings, 2 bad input.
 EXIT_INTERNAL = 3
+#: Exit code after Ctrl-C (128 + SIGINT, as a shell reports a process ended by Ctrl-C).
+EXIT_INTERRUPTED = 130
 
 
 class UsageError(Exception):
@@ -35,6 +36,8 @@ def build_parser() -> argparse.ArgumentParser:
         prog="tcoaster",
         description="Taichi-parallel batch roller-coaster simulator and renderer. TRACK is a "
                     ".coaster file or the name of a bundled track (default, loop, straight).")
+    from .. import __version__
+
     parser.add_argument("--version", action="version", version=f"tcoaster {__version__}")
     parser.add_argument("--debug", action="store_true",
                         help="on an internal error, print the Python traceback too")
@@ -57,6 +60,29 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``tcoaster`` console script; returns the exit code."""
+    if argv is None:  # the console script (not a test calling main): Ctrl-C within a second
+        from . import interrupt
+
+        interrupt.install()
+    try:
+        return _run(argv)
+    except KeyboardInterrupt:  # while parsing or importing a command's modules
+        return _interrupted()
+
+
+def _interrupted() -> int:
+    """Close open progress bars (so the message starts a line), print one line, 130."""
+    tqdm = sys.modules.get("tqdm")
+    for bar in list(getattr(getattr(tqdm, "tqdm", None), "_instances", None) or ()):
+        try:
+            bar.close()
+        except Exception:  # noqa: BLE001  (a bar that cannot close must not hide the message)
+            pass
+    print("tcoaster: interrupted", file=sys.stderr)
+    return EXIT_INTERRUPTED
+
+
+def _run(argv: Sequence[str] | None) -> int:
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
@@ -68,23 +94,19 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_ERROR
     func: Callable = args.func
     try:
+        check_outputs(args)
         return int(func(args) or 0)
     except TcoasterError as err:
         print(f"tcoaster: error: {err}", file=sys.stderr)
-    except (FileNotFoundError, IsADirectoryError, PermissionError) as err:
-        name = err.filename if err.filename is not None else ""
-        print(f"tcoaster: error: {name}: {err.strerror or err}", file=sys.stderr)
     except KeyboardInterrupt:
-        print("tcoaster: interrupted", file=sys.stderr)
-        return 130
+        return _interrupted()
     except BrokenPipeError:  # e.g. `tcoaster info x | head -1`: the reader left, not an error
         import os
 
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return EXIT_OK
-    except OSError as err:  # a full disk, a name too long, ...: the user's path, one line
-        name = err.filename if err.filename is not None else ""
-        print(f"tcoaster: error: {name}: {err.strerror or err}", file=sys.stderr)
+    except OSError as err:  # a missing file, a full disk, a name too long: the user's path
+        print(f"tcoaster: error: {os_error_text(err)}", file=sys.stderr)
     except Exception as err:  # noqa: BLE001  (the last resort: a bug, never a traceback)
         if getattr(args, "debug", False):
             import traceback

@@ -1,0 +1,120 @@
+"""Ctrl-C for the command line: one line and exit 130, within about a second, always.
+
+Python runs a signal handler only between bytecodes, and a Taichi kernel launch holds the GIL
+for the whole kernel, so a ``KeyboardInterrupt`` can wait for seconds (a large sweep kernel).
+No Python thread can help (it needs the GIL too). So the CLI starts a tiny **watchdog
+process** before anything heavy is imported:
+
+* the interpreter's own C-level SIGINT handler writes the signal number to a wakeup pipe
+  (:func:`signal.set_wakeup_fd`) at once, GIL or not, and the watchdog wakes up;
+* the handler is installed with ``SA_RESETHAND`` (Linux), so once it has run, SIGINT has its
+  default action again;
+* if the command has not exited ``GRACE_S`` seconds later (it normally has: the
+  ``KeyboardInterrupt`` reaches :func:`tcoaster.cli.main.main`, which cleans up, prints
+  ``tcoaster: interrupted`` and returns 130), the watchdog prints that line itself and sends
+  SIGINT again, which now ends the process the way an unhandled Ctrl-C does (exit status 130
+  in the shell). A temporary file left behind is removed by the next write to the same target
+  (:mod:`tcoaster.atomic`).
+
+The watchdog is a grandchild that holds no pipe of the caller except stderr and exits when the
+command exits (it watches a lifeline pipe), so callers that read the command's output see end
+of file when the command ends. Where ``fork`` or ``sigaction`` are not available the CLI falls
+back to Python's plain handling.
+"""
+from __future__ import annotations
+
+import ctypes
+import os
+import select
+import signal
+import sys
+
+#: Seconds the command gets to stop by itself after Ctrl-C.
+GRACE_S = 0.8
+_SA_RESETHAND = 0x80000000  # Linux, all architectures glibc supports
+
+
+class _SigAction(ctypes.Structure):  # glibc's struct sigaction on Linux
+    _fields_ = [("sa_handler", ctypes.c_void_p), ("sa_mask", ctypes.c_ulong * 16),
+                ("sa_flags", ctypes.c_int), ("sa_restorer", ctypes.c_void_p)]
+
+
+def _reset_after_first_sigint() -> bool:
+    """Add ``SA_RESETHAND`` to the installed SIGINT handler; False where that cannot be done."""
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        action = _SigAction()
+        if libc.sigaction(signal.SIGINT, None, ctypes.byref(action)) != 0:
+            return False
+        action.sa_flags |= _SA_RESETHAND
+        return libc.sigaction(signal.SIGINT, ctypes.byref(action), None) == 0
+    except (OSError, AttributeError):
+        return False
+
+
+def _watch(wake: int, lifeline: int, parent: int) -> None:  # pragma: no cover (child process)
+    """The watchdog's life: wait for SIGINT's byte or the command's end."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # a terminal Ctrl-C reaches us too
+    while True:
+        ready, _, _ = select.select([wake, lifeline], [], [])
+        if lifeline in ready:
+            return
+        data = os.read(wake, 64)
+        if signal.SIGINT in data:
+            break
+    for attempt in range(2):
+        ready, _, _ = select.select([lifeline], [], [], GRACE_S)
+        if ready:
+            return
+        if attempt == 0:
+            os.write(2, b"tcoaster: interrupted\n")
+            os.kill(parent, signal.SIGINT)  # default action by now: exit status 130
+        else:
+            os.kill(parent, signal.SIGKILL)  # someone re-installed a Python handler
+
+
+def install() -> bool:
+    """Start the watchdog for this process (the CLI calls this first). True when it runs."""
+    if os.name != "posix" or not hasattr(os, "fork") or \
+            signal.getsignal(signal.SIGINT) is not signal.default_int_handler:
+        return False
+    try:
+        wake_r, wake_w = os.pipe()
+        life_r, life_w = os.pipe()
+    except OSError:
+        return False
+    parent = os.getpid()
+    try:
+        child = os.fork()
+    except OSError:
+        for fd in (wake_r, wake_w, life_r, life_w):
+            os.close(fd)
+        return False
+    if child == 0:  # pragma: no cover (child process)
+        code = 0
+        try:
+            os.setsid()  # out of the terminal's process group
+            if os.fork() == 0:
+                os.close(wake_w)
+                os.close(life_w)
+                null = os.open(os.devnull, os.O_RDWR)
+                os.dup2(null, 0)
+                os.dup2(null, 1)
+                _watch(wake_r, life_r, parent)
+        except BaseException:  # noqa: BLE001  (never a traceback from the watchdog)
+            code = 0
+        os._exit(code)
+    os.waitpid(child, 0)
+    os.close(wake_r)
+    os.close(life_r)
+    os.set_inheritable(life_w, False)
+    os.set_inheritable(wake_w, False)
+    os.set_blocking(wake_w, False)
+    try:
+        signal.set_wakeup_fd(wake_w, warn_on_full_buffer=False)
+    except (ValueError, OSError):
+        return False
+    _reset_after_first_sigint()
+    return True
