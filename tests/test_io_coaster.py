@@ -696,6 +696,16 @@ def test_endless_comment_lines_hit_the_line_cap(monkeypatch):
     assert seconds < 2.0 and stream.bytes_read < 1_000_000
 
 
+def test_long_comment_lines_hit_the_size_cap_not_the_line_cap(monkeypatch):
+    # 64 KiB comment lines: 20 million of them would be 1.3 TB; the size cap stops far sooner
+    monkeypatch.setattr(coaster_module, "MAX_FILE_BYTES", 8 << 20)
+    line = b"#" + b"x" * (64 * 1024 - 1) + b"\n"
+    stream = CountingStream(lambda limit: line)
+    err, seconds = _timed_error(stream)
+    assert_error(err, 128, "name", "at most 8 MiB", filename="endless")  # 128 x 65,537 B > 8 MiB
+    assert seconds < 2.0 and stream.bytes_read <= (8 << 20) + len(line)
+
+
 def test_stops_reading_at_first_error():
     rest = b"# lots of content that must never be read\n" * 200_000  # ~8.6 MB
     data = with_lines({3: "upVector 0 1"}).encode() + rest

@@ -42,6 +42,8 @@ MAX_LINE_BYTES = 64 * 1024
 MAX_SEGMENTS = 1_000_000
 #: Most lines one file may hold (comments and blank lines included).
 MAX_LINES = 20 * MAX_SEGMENTS
+#: Most bytes a track file may hold (a million segments with comments fit many times over).
+MAX_FILE_BYTES = 1 << 30
 
 # Strict decimal floats: no nan/inf, no underscores, no hex, ASCII digits only.
 _NONZERO_DIGIT = re.compile(r"[1-9]")
@@ -81,6 +83,7 @@ class _LineReader:
         self._readline = stream.readline
         self.filename = filename
         self.lineno = 0  # number of the last line read
+        self.bytes_read = 0
         self._eof = False
 
     def fail(self, line: int, field: str, expected: str, found: str) -> NoReturn:
@@ -107,6 +110,10 @@ class _LineReader:
             self._eof = True
             return None
         self.lineno += 1
+        self.bytes_read += len(raw)
+        if self.bytes_read > MAX_FILE_BYTES:
+            self.fail(self.lineno, field, f"a file of at most {MAX_FILE_BYTES >> 20} MiB",
+                      "more (file too large)")
         if raw.endswith(b"\n"):
             raw = raw[:-1]
         if raw.endswith(b"\r"):
