@@ -159,3 +159,13 @@ def test_cli_validate(tmp_path, capsys):
     assert "below_ground" in capsys.readouterr().out
     assert cli(["validate", "loop", "--max-curvature", "0.05"]) == 1
     assert cli(["validate", "loop", "--clearance", "-1"]) == 2
+
+
+def test_a_track_running_along_itself_for_kilometres_is_one_finding_in_bounded_work():
+    # out 3 km along x and back on the same line: every sample has partners on the way back
+    seg = Segment((0.0, 2.0, 0.0), (4000.0, 2.0, 0.0), (4000.0, 2.0, 0.0), (10.0, 2.0, 0.0))
+    track = Track("there and back", (seg,))
+    findings = validate(track)
+    hits = [f for f in findings if f.kind == "self_intersection"]
+    assert len(hits) == 1
+    assert hits[0].value < 0.2  # the two passes lie on one line

@@ -38,6 +38,9 @@ DEFAULT_MIN_SEGMENT_M = 0.1
 DEFAULT_MAX_CLOSING_MISMATCH_DEG = 0.5
 #: Sample spacing (m) of the table the checks read.
 DEFAULT_DS = 0.05
+#: At most this many samples: a longer track (20 km at the default spacing) is sampled more
+#: coarsely, ``ds = length / MAX_SAMPLES``, so the checks' time stays bounded.
+MAX_SAMPLES = 400_000
 #: A curve counts as underground below ``y = -GROUND_TOLERANCE_M``.
 GROUND_TOLERANCE_M = 1e-9
 #: Stretches of high curvature less than this far apart (m) make one finding.
@@ -111,10 +114,26 @@ def _runs(mask: np.ndarray, merge: int = 0) -> list[tuple[int, int]]:
     return runs
 
 
+def _closest_per_block(i: np.ndarray, j: np.ndarray, d: np.ndarray, block: int | None):
+    """Keep, of each ``(i // block, j // block)`` block pair, only the closest sample pair."""
+    if block is None or not len(i):
+        return i, j, d
+    key = (i // block) * (int(j.max()) // block + 1) + j // block
+    order = np.lexsort((d, key))
+    first = np.ones(len(order), dtype=bool)
+    first[1:] = key[order][1:] != key[order][:-1]
+    keep = order[first]
+    return i[keep], j[keep], d[keep]
+
+
 def close_pairs(points: np.ndarray, s: np.ndarray, clearance: float, neighbour_arc: float,
-                loop_length: float | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                loop_length: float | None = None, block: int | None = None,
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Pairs of samples closer than ``clearance`` and more than ``neighbour_arc`` apart along
     the track (the shorter way round a loop of ``loop_length``), by uniform-grid hashing.
+
+    With ``block``, only the closest pair of each pair of ``block``-sample stretches is kept
+    (as it goes, so a track that runs along itself for kilometres needs bounded memory).
 
     Returns ``(i, j, distance)`` with ``i < j``.
     """
@@ -146,13 +165,16 @@ def close_pairs(points: np.ndarray, s: np.ndarray, clearance: float, neighbour_a
                 ia, ib = np.nonzero(hit)
                 if len(ia):
                     a, b = chunk[ia], idx_b[ib]
-                    out_i.append(np.minimum(a, b))
-                    out_j.append(np.maximum(a, b))
-                    out_d.append(d[ia, ib])
+                    found = _closest_per_block(np.minimum(a, b), np.maximum(a, b), d[ia, ib],
+                                               block)
+                    out_i.append(found[0])
+                    out_j.append(found[1])
+                    out_d.append(found[2])
     if not out_i:
         empty = np.zeros(0, dtype=np.int64)
         return empty, empty, np.zeros(0)
-    return np.concatenate(out_i), np.concatenate(out_j), np.concatenate(out_d)
+    return _closest_per_block(np.concatenate(out_i), np.concatenate(out_j),
+                              np.concatenate(out_d), block)
 
 
 def _group_pairs(i: np.ndarray, j: np.ndarray, block: int) -> np.ndarray:
@@ -213,7 +235,8 @@ def validate(track: Track, *, clearance: float = DEFAULT_CLEARANCE_M,
         Samples closer than this along the track are neighbours, never a self-intersection;
         default ``clearance * pi / 2`` (see ``docs/interchange.md``).
     ds : float
-        Sample spacing (m) of the table the checks read.
+        Sample spacing (m) of the table the checks read; raised to ``length / MAX_SAMPLES``
+        on a track longer than ``MAX_SAMPLES * ds`` (20 km at the default).
     table : TrackTable, optional
         A table of ``track`` alone (entry 0) to reuse instead of building one.
 
@@ -234,7 +257,9 @@ def validate(track: Track, *, clearance: float = DEFAULT_CLEARANCE_M,
         neighbour_arc = clearance * math.pi / 2.0
     neighbour_arc = _positive(neighbour_arc, "neighbour arc", allow_zero=True)
     if table is None:
-        table = build_table(track, ds=ds)
+        polygon = sum(float(np.linalg.norm(np.diff(seg.points(), axis=0), axis=1).sum())
+                      for seg in track.segments)  # >= the length
+        table = build_table(track, ds=max(ds, polygon / MAX_SAMPLES))
     findings = (_self_intersections(track, table, clearance, neighbour_arc)
                 + _curvature(table, max_curvature)
                 + _g1_breaks(track, table, g1_tolerance_deg)
@@ -259,11 +284,11 @@ def _self_intersections(track: Track, table, clearance: float,
     pos, s, seg_of = _samples(table)
     length = float(table.length[0])
     m = len(s) - 1 if track.closed else len(s)  # a closed track's last sample repeats the first
+    block = max(1, int(math.ceil(clearance / float(table.ds[0]))))
     i, j, d = close_pairs(pos[:m], s[:m], clearance, neighbour_arc,
-                          length if track.closed else None)
+                          length if track.closed else None, block)
     if not len(i):
         return []
-    block = max(1, int(math.ceil(clearance / float(table.ds[0]))))
     labels = _group_pairs(i, j, block)
     out = []
     for label in np.unique(labels):

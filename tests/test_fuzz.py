@@ -1,0 +1,35 @@
+"""A small seeded sample of the fuzz campaign (benchmarks/fuzz.py runs the full one)."""
+from __future__ import annotations
+
+import importlib.util
+import random
+import sys
+from pathlib import Path
+
+_spec = importlib.util.spec_from_file_location(
+    "tcoaster_fuzz", Path(__file__).resolve().parents[1] / "benchmarks" / "fuzz.py")
+fuzz = importlib.util.module_from_spec(_spec)
+sys.modules["tcoaster_fuzz"] = fuzz  # (dataclasses look their module up there)
+_spec.loader.exec_module(fuzz)
+
+
+def test_mutations_are_deterministic_and_varied():
+    a = [fuzz.mutate(random.Random(5), fuzz.seed_texts()["default"]) for _ in range(3)]
+    b = [fuzz.mutate(random.Random(5), fuzz.seed_texts()["default"]) for _ in range(3)]
+    assert a == b
+    many = {fuzz.mutate(random.Random(k), fuzz.seed_texts()["default"]) for k in range(200)}
+    assert len(many) > 150
+
+
+def test_the_checks_catch_what_they_look_for(tmp_path):
+    report = fuzz.Report()
+    fuzz.run_cli(["simulate", "default", "--no-such-option"], report, "planted")
+    assert report.failures == []  # a one-line usage error (exit 2) is fine
+    fuzz.run_cli(["info", "default", "--json"], report, "planted", codes=(1,))
+    assert len(report.failures) == 1 and "exit 0" in report.failures[0]
+
+
+def test_fuzz_sample_finds_nothing():
+    report = fuzz.campaign(n_files=1500, n_cli=24, seed=20261217)
+    assert report.files == 1500 and report.accepted > 100
+    assert report.failures == []
