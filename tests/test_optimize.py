@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -116,7 +117,7 @@ def test_autobank_cli_bad_input_writes_nothing(tmp_path, capsys):
                    (__import__("tcoaster").track.format_track(flat_turn())))
     assert cli(["autobank", src, "-o", src]) == 2
     err = capsys.readouterr().err
-    assert "is the input track" in err
+    assert "refusing to overwrite" in err
 
 
 # -- optimize SPEC -------------------------------------------------------------------------
@@ -296,6 +297,61 @@ def test_airtime_hill_example_reaches_zero_g():
     (goal,) = result.goals
     assert goal["start"] < -0.2 and abs(goal["final"]) <= 0.05
     assert result.evaluations == 1 + 25 * 16
+
+
+def test_loop_example_meets_its_peak_and_top_g():
+    """docs/optimize.md's loop example, as shipped: a teardrop loop's peak stays <= 4.5 g with
+    >= 0.3 g at the top, found by varying the element recipe's loop parameters; every goal met
+    is objective 0, and the search stops there."""
+    from pathlib import Path
+
+    import tcoaster
+    import tcoaster.tracks.examples as examples
+    from tcoaster.physics import SimParams, Train, simulate
+    from tcoaster.track.validate import validate
+
+    spec_path = Path(examples.__file__).parent / "loop.toml"
+    spec = tcoaster.optimize.load_spec(spec_path)
+    result = tcoaster.optimize(spec)
+    assert result.feasible and result.objective == 0.0
+    peak, top = result.goals
+    assert peak["start"] <= 4.5 and top["start"] < -0.5  # the start hangs riders at the top
+    assert peak["final"] <= 4.5 and top["final"] >= 0.3
+    assert result.generations < spec.generations  # stopped once every goal was met
+    assert validate(result.track) == []
+    ride = simulate(result.track, Train.uniform(5, 600.0, 2.0, 0.3, 1.0),
+                    SimParams(initial_speed=20.0, initial_position=12.0))
+    summary = ride.summary(0)
+    assert summary["max_g_vert"] == pytest.approx(peak["final"], abs=1e-9)
+    assert summary["min_g_vert"] == pytest.approx(top["final"], abs=1e-9)
+
+
+@pytest.mark.parametrize("free,needle", [
+    ('op = "element"\nindex = 5\nparam = "radius"\nrange = [-1.0, 1.0]', "key 'index': 5 is out"),
+    ('op = "element"\nindex = 1\nparam = "colour"\nrange = [-1.0, 1.0]', "key 'param'"),
+    ('op = "element"\nindex = 1\nparam = "kind"\nrange = [-1.0, 1.0]', "must be a number"),
+])
+def test_bad_element_variables(tmp_path, capsys, free, needle):
+    import shutil
+
+    import tcoaster.tracks.examples as examples
+
+    src = Path(examples.__file__).parent
+    shutil.copy(src / "loop_start.toml", tmp_path / "loop_start.toml")
+    text = (src / "loop.toml").read_text()
+    head, _, _ = text.partition("[[free]]")
+    spec = tmp_path / "s.toml"
+    spec.write_text(head + "[[free]]\n" + free + "\n[[goal]]\nquantity = \"max_g_vert\"\nmax = 4.5\n")
+    assert cli(["optimize", spec, "-o", tmp_path / "o.coaster"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and needle in err, err
+
+
+def test_element_variables_need_a_recipe_and_whole_ride_goals(tmp_path, capsys):
+    path = _spec(tmp_path, SPEC.replace('op = "move-key"', 'op = "element"\nparam = "radius"')
+                 .replace('axis = "y"\n', ""))
+    assert cli(["optimize", path, "-o", tmp_path / "o.coaster"]) == 2
+    assert "needs a track built from an element recipe" in capsys.readouterr().err
 
 
 def test_incremental_intersection_screen_agrees_with_the_full_check(tmp_path):

@@ -135,9 +135,25 @@ def candidate(spec: OptimizeSpec, offsets) -> Track:
     Raises ``TcoasterError`` when an editor tool refuses (e.g. a curve below ground).
     """
     track = spec.track
-    for var, off in zip(spec.free, offsets):
-        track = apply_free(track, var, float(off))
+    pairs = list(zip(spec.free, offsets))
+    if any(var.op == "element" for var, _ in pairs):  # rebuild the recipe first
+        track = recipe_candidate(spec, [(v, off) for v, off in pairs if v.op == "element"])
+    for var, off in pairs:
+        if var.op != "element":
+            track = apply_free(track, var, float(off))
     return track
+
+
+def recipe_candidate(spec: OptimizeSpec, element_vars) -> Track:
+    """The spec's element recipe built with each ``(var, offset)`` added to its parameter."""
+    import copy
+
+    from ..track.elements.spec import build
+
+    recipe = copy.deepcopy(spec.recipe)
+    for var, off in element_vars:
+        recipe["element"][var.index][var.param] = var.start + float(off)
+    return build(recipe)
 
 
 def offsets_of(spec: OptimizeSpec, x: np.ndarray) -> np.ndarray:
@@ -187,6 +203,8 @@ def changed_segments(spec: OptimizeSpec) -> set[int]:
     """Segments whose shape a free variable can change (a roll changes no position)."""
     track, out = spec.track, set()
     n = track.n_segments
+    if any(var.op == "element" for var in spec.free):  # a rebuilt recipe may change anything
+        return set(range(n))
     for var in spec.free:
         if var.op == "roll":
             continue
@@ -212,6 +230,8 @@ class IntersectionScreen:
 
         self.clearance = clearance
         self.moved = np.array(sorted(changed_segments(spec)), dtype=np.int64)
+        # element variables rebuild the track (its segment count may change): check it whole
+        self.everything = any(var.op == "element" for var in spec.free)
         table = build_table([spec.track], ds=spec.params.ds)
         n = int(table.n_samples[0])
         s = table.distance(0)
@@ -243,7 +263,8 @@ class IntersectionScreen:
         step = _step(s, self.clearance)
         m = n - 1 if closed else n
         idx = np.arange(0, m, step)
-        moved = np.isin(table.segment[k, idx], self.moved)
+        moved = np.full(len(idx), True) if self.everything else \
+            np.isin(table.segment[k, idx], self.moved)
         if not moved.any():
             return False
         pts, arc = table.position[k, idx][moved], s[idx][moved]
@@ -448,7 +469,10 @@ def optimize(spec: OptimizeSpec, *, progress: bool = False,
     Returns
     -------
     OptimizeResult
-        Deterministic for a given spec (``seed``) on one machine. Ctrl-C ends the search after
+        Deterministic for a given spec (``seed``) on one machine. The search stops early once
+        a feasible candidate meets every goal exactly (objective 0: possible when all goals
+        are bounds, ``min``/``max``); ``generations`` then says how many ran. Ctrl-C ends the
+        search after
         the current generation's work is dropped; the best so far is returned with
         ``interrupted = True``.
     """
@@ -497,6 +521,8 @@ def optimize(spec: OptimizeSpec, *, progress: bool = False,
             if bar is not None:
                 bar.set_postfix(best=f"{best_value:.4g}", refresh=False)
                 bar.update(1)
+            if best_value == 0.0:  # every goal met (bounds only): nothing can do better
+                break
     except KeyboardInterrupt:
         interrupted = True
     finally:

@@ -2,7 +2,8 @@
 
 Schema::
 
-    track = "start.coaster"      # path relative to the spec, or a bundled track name
+    track = "start.coaster"      # path relative to the spec, or a bundled track name, or an
+                                 # element recipe "start.toml" (`tcoaster build`'s SPEC)
     seed = 1                     # CMA-ES seed (integer >= 1)
     population = 64              # candidates per generation = one batch
     generations = 40
@@ -11,8 +12,10 @@ Schema::
     [simulate]                   # `tcoaster simulate` options by long name, '-' as '_'
     initial_speed = 20.0
     [[free]]                     # one free variable each
-    op = "move-key"              # "move-key", "move-aux" or "roll"
-    index = 2                    # key point (move-key, move-aux) or segment (roll), 0-based
+    op = "move-key"              # "move-key", "move-aux", "roll" or "element"
+    index = 2                    # key point (move-key, move-aux), segment (roll) or the
+                                 # recipe's element (element), 0-based
+    param = "radius"             # element only: the element parameter to vary
     side = "out"                 # move-aux only: "in" or "out"
     axis = "y"                   # x, y or z (not for roll)
     range = [-4.0, 4.0]          # offset from the start value: m, or degrees for roll
@@ -38,7 +41,7 @@ from ..track.model import Track
 
 TOP_KEYS = ("track", "seed", "population", "generations", "sigma", "end_state", "simulate",
             "free", "goal")
-FREE_OPS = ("move-key", "move-aux", "roll")
+FREE_OPS = ("move-key", "move-aux", "roll", "element")
 AXES = ("x", "y", "z")
 #: Goal quantities that can be measured over a segment range (from the riders' g per row).
 SEGMENT_QUANTITIES = ("max_g_vert", "min_g_vert", "max_abs_g_lat", "max_abs_g_long",
@@ -68,10 +71,13 @@ class FreeVar:
     axis: str | None
     low: float
     high: float
+    param: str | None = None  # op "element": the element parameter
+    start: float = 0.0        # op "element": the parameter's value in the recipe
 
     @property
     def name(self) -> str:
-        parts = [self.op, str(self.index)] + [p for p in (self.side, self.axis) if p]
+        parts = [self.op, str(self.index)] + [p for p in (self.side, self.axis, self.param)
+                                              if p]
         return " ".join(parts)
 
 
@@ -123,6 +129,8 @@ class OptimizeSpec:
     free: tuple[FreeVar, ...]
     goals: tuple[Goal, ...]
     simulate_options: dict = field(default_factory=dict)
+    #: The element recipe (``tcoaster build`` SPEC) the start track was built from, or None.
+    recipe: dict | None = None
 
 
 def _fail(path, where: str, key: str, message: str):
@@ -149,16 +157,20 @@ def _unknown(path, where, table: Mapping, allowed) -> None:
             _fail(path, where, key, f"unknown key; expected one of {', '.join(allowed)}")
 
 
-def _load_track(path: Path, value) -> Track:
+def _load_track(path: Path, value) -> tuple[Track, dict | None]:
     from ..resources import resolve_track
     from ..track.coaster import read_track
+    from ..track.elements import spec as recipes
 
     if not isinstance(value, str) or not value:
         _fail(path, "top level", "track", f"expected a track file or bundled name, "
                                          f"found {value!r}")
     candidate = path.parent / value
     try:
-        return read_track(candidate if candidate.is_file() else resolve_track(value))
+        if value.endswith(".toml"):
+            recipe = recipes.load_spec(candidate)
+            return recipes.build(recipe), recipe
+        return read_track(candidate if candidate.is_file() else resolve_track(value)), None
     except TcoasterError as err:
         raise OptionError(f"{path}: top level: key 'track': {err}") from None
     except OSError as err:
@@ -194,17 +206,62 @@ def _simulate(path, table: Any) -> tuple[Train, SimParams, dict]:
     return train, params, {**train_opts, **param_opts}
 
 
-def _free(path, i: int, entry: Any, track: Track) -> FreeVar:
+def _range(path, where, entry) -> tuple[float, float]:
+    rng = entry.get("range")
+    if not isinstance(rng, list) or len(rng) != 2:
+        _fail(path, where, "range", f"expected [low, high], found {rng!r}")
+    low = _number(path, where, "range", rng[0])
+    high = _number(path, where, "range", rng[1])
+    if not low < high:
+        _fail(path, where, "range", f"expected low < high, found [{low:g}, {high:g}]")
+    if not low <= 0.0 <= high:
+        _fail(path, where, "range", f"the start value (offset 0) must lie inside, found "
+                                    f"[{low:g}, {high:g}]")
+    return float(low), float(high)
+
+
+def _element_free(path, where: str, entry: Mapping, index: int, recipe: dict | None) -> FreeVar:
+    """``op = "element"``: a parameter of one element of the recipe the track was built from."""
+    import inspect
+
+    from ..track.elements.registry import ELEMENTS
+
+    _unknown(path, where, entry, ("op", "index", "param", "range"))
+    elements = (recipe or {}).get("element") or []
+    if not elements:
+        _fail(path, where, "op", "'element' needs a track built from an element recipe "
+                                 "(track = \"start.toml\", tcoaster build's SPEC)")
+    if not 0 <= index < len(elements):
+        _fail(path, where, "index", f"{index} is out of range: the recipe has {len(elements)} "
+                                    f"elements (0..{len(elements) - 1})")
+    kind = elements[index].get("type")
+    param = entry.get("param")
+    params = inspect.signature(ELEMENTS[kind]).parameters
+    if not isinstance(param, str) or param not in params:
+        _fail(path, where, "param", f"expected a parameter of {kind} "
+                                    f"({', '.join(params)}), found {param!r}")
+    value = elements[index].get(param, params[param].default)
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or \
+            not math.isfinite(value):
+        _fail(path, where, "param", f"{param!r} of element {index} ({kind}) must be a number "
+                                    f"in the recipe, found {value!r}")
+    low, high = _range(path, where, entry)
+    return FreeVar("element", index, None, None, low, high, param, float(value))
+
+
+def _free(path, i: int, entry: Any, track: Track, recipe: dict | None = None) -> FreeVar:
     where = f"[[free]] #{i + 1}"
     if not isinstance(entry, Mapping):
         _fail(path, where, "free", "expected a table")
-    _unknown(path, where, entry, ("op", "index", "side", "axis", "range"))
     op = entry.get("op")
     if op not in FREE_OPS:
         _fail(path, where, "op", f"expected one of {', '.join(FREE_OPS)}, found {op!r}")
     if "index" not in entry:
         _fail(path, where, "index", "missing")
     index = _number(path, where, "index", entry["index"], integer=True)
+    if op == "element":
+        return _element_free(path, where, entry, int(index), recipe)
+    _unknown(path, where, entry, ("op", "index", "side", "axis", "range"))
     n_keys = track.n_segments + (0 if track.closed else 1)
     count = track.n_segments if op == "roll" else n_keys
     what = "segments" if op == "roll" else "key points"
@@ -226,17 +283,8 @@ def _free(path, i: int, entry: Any, track: Track) -> FreeVar:
             _fail(path, where, "axis", "not for roll")
     elif axis not in AXES:
         _fail(path, where, "axis", f"expected one of x, y, z, found {axis!r}")
-    rng = entry.get("range")
-    if not isinstance(rng, list) or len(rng) != 2:
-        _fail(path, where, "range", f"expected [low, high], found {rng!r}")
-    low = _number(path, where, "range", rng[0])
-    high = _number(path, where, "range", rng[1])
-    if not low < high:
-        _fail(path, where, "range", f"expected low < high, found [{low:g}, {high:g}]")
-    if not low <= 0.0 <= high:
-        _fail(path, where, "range", f"the start value (offset 0) must lie inside, found "
-                                    f"[{low:g}, {high:g}]")
-    return FreeVar(op, int(index), side, axis, float(low), float(high))
+    low, high = _range(path, where, entry)
+    return FreeVar(op, int(index), side, axis, low, high)
 
 
 def _goal(path, i: int, entry: Any, track: Track) -> Goal:
@@ -293,7 +341,7 @@ def load_spec(path: str | Path) -> OptimizeSpec:
     for key in ("track", "free", "goal"):
         if key not in raw:
             _fail(path, top, key, "missing")
-    track = _load_track(path, raw["track"])
+    track, recipe = _load_track(path, raw["track"])
     seed = _number(path, top, "seed", raw.get("seed", 1), integer=True, low=1, high=2**31 - 1)
     population = _number(path, top, "population", raw.get("population", 64), integer=True,
                          low=2, high=MAX_POPULATION)
@@ -309,10 +357,16 @@ def load_spec(path: str | Path) -> OptimizeSpec:
     for key, kind in (("free", "[[free]]"), ("goal", "[[goal]]")):
         if not isinstance(raw[key], list) or not raw[key]:
             _fail(path, top, key, f"expected at least one {kind} table")
-    free = tuple(_free(path, i, e, track) for i, e in enumerate(raw["free"]))
+    free = tuple(_free(path, i, e, track, recipe) for i, e in enumerate(raw["free"]))
     goals = tuple(_goal(path, i, e, track) for i, e in enumerate(raw["goal"]))
+    if any(v.op == "element" for v in free):
+        for i, goal in enumerate(goals):
+            if goal.segments is not None:
+                _fail(path, f"[[goal]] #{i + 1}", "segments",
+                      "not with op = 'element' free variables (an element's segment count "
+                      "changes with its parameters); use a whole-ride quantity")
     return OptimizeSpec(str(path), track, int(seed), int(population), int(generations), sigma,
-                        end_state, train, params, free, goals, options)
+                        end_state, train, params, free, goals, options, recipe)
 
 
 __all__ = ["AXES", "FREE_OPS", "FreeVar", "Goal", "OptimizeSpec", "SEGMENT_QUANTITIES",
