@@ -184,6 +184,9 @@ def _clamp_train(track: Track) -> Track:
     """Keep the initial train position inside ``[0, length]`` after a shape edit."""
     if track.initial_train_position <= 0.0:
         return track
+    chords = sum(math.dist(seg.start, seg.end) for seg in track.segments)  # <= the length
+    if track.initial_train_position <= chords:
+        return track  # inside for sure: no table needed (optimize makes thousands of edits)
     length = track_length(track)
     if track.initial_train_position > length:
         return track.replace(initial_train_position=length)
