@@ -461,9 +461,9 @@ def test_cli_chained_edits_equal_sequential_ones(capsys, tmp_path, two_file):
     code, out, err = run(capsys, str(two_file), *chain, "-o", str(tmp_path / "chain.coaster"))
     assert code == 0 and err == ""
     assert out.count("\n") == 1 and "11 operations applied" in out and "chain.coaster" in out
-    step = tmp_path / "step.coaster"
     src = str(two_file)
-    for group in split_ops(chain):
+    for n, group in enumerate(split_ops(chain)):  # -o onto the input is refused: a new file
+        step = tmp_path / f"step{n}.coaster"
         assert run(capsys, src, *group, "-o", str(step))[0] == 0
         src = str(step)
     assert (tmp_path / "chain.coaster").read_bytes() == step.read_bytes()
