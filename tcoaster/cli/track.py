@@ -8,6 +8,7 @@ one-line report (exit 2). Writes are atomic, so an existing output is untouched 
 from __future__ import annotations
 
 import argparse
+import math
 from typing import Callable
 
 from ..errors import OptionError
@@ -81,10 +82,14 @@ def cmd_import(args) -> int:
     result = fit_samples(samples, tolerance=args.tolerance,
                          angle_tolerance_deg=args.angle_tolerance,
                          name=args.name if args.name is not None else default_name(args.csv),
-                         style=args.style, closed=closed)
+                         style=args.style, closed=closed, mode=args.fit,
+                         knot_spacing=args.knot_spacing)
     write_track(result.track, args.output)
     summary = {"output": str(args.output), "rows": samples.n_rows,
                "segments": result.track.n_segments, "closed": result.track.closed,
+               "fit": result.mode, "noise_position_m": result.noise[0],
+               "noise_front_deg": math.degrees(result.noise[1]),
+               "noise_up_deg": math.degrees(result.noise[2]),
                "max_position_error_m": result.max_position_error_m,
                "max_front_error_deg": result.max_front_error_deg,
                "max_up_error_deg": result.max_up_error_deg}
@@ -92,7 +97,9 @@ def cmd_import(args) -> int:
         print_json(summary)
     elif not args.quiet:
         print(f"wrote {args.output}: {samples.n_rows} rows -> {result.track.n_segments} "
-              f"segments, {'closed' if result.track.closed else 'open'}; max error "
+              f"segments, {'closed' if result.track.closed else 'open'}, {result.mode} fit "
+              f"(scatter {result.noise[0] * 1000:.2f} mm, Front "
+              f"{math.degrees(result.noise[1]):.3f} deg); max error "
               f"{result.max_position_error_m * 100:.2f} cm, Front "
               f"{result.max_front_error_deg:.3f} deg, Up {result.max_up_error_deg:.3f} deg")
     return EXIT_OK
@@ -169,6 +176,11 @@ def register(subparsers, add_arch: Callable[[argparse.ArgumentParser], None]) ->
                    help="largest distance from a CSV point to the fitted curve (default 0.01)")
     p.add_argument("--angle-tolerance", type=positive, default=0.1, metavar="DEG",
                    help="largest Front and roll error at a CSV point (default 0.1)")
+    p.add_argument("--fit", choices=("auto", "exact", "noisy"), default="auto",
+                   help="fit the rows as exact data or as noisy measurements (default auto: "
+                        "noisy when their estimated scatter is above 0.02 mm / 0.001 deg)")
+    p.add_argument("--knot-spacing", type=positive, default=None, metavar="M",
+                   help="key-point spacing of a noisy fit in m (default 1)")
     p.add_argument("--name", default=None, help="track name (default: the CSV file's stem)")
     p.add_argument("--style", default="default", metavar="S", help="coaster style")
     p.add_argument("--circuit", choices=("auto", "closed", "open"), default="auto",

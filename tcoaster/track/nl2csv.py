@@ -7,7 +7,9 @@ are tcoaster's (right-handed, Y up, metres), unchanged.
 
 * :func:`export_nl2csv` / :func:`format_nl2csv` sample a track with
   :func:`tcoaster.geometry.build_table` at a chosen spacing and write the rows.
-* :func:`read_nl2csv` / :func:`parse_nl2csv` check a file and return :class:`Nl2Samples`;
+* :func:`read_nl2csv` / :func:`parse_nl2csv` check a file and return :class:`Nl2Samples`
+  (they also read NL2's variants: ``;`` or ``,`` separators, header names in any case and
+  order, extra columns, no ``No.`` or ``Left`` columns, CRLF, a BOM, UTF-16);
   any problem is a :class:`~tcoaster.errors.TrackFormatError` naming file, line and field.
 * :func:`import_nl2csv` / :func:`fit_samples` fit cubic Bézier segments to the samples within
   a tolerance and recover each segment's roll from the Up vectors (:mod:`tcoaster.track.nl2fit`).
@@ -201,58 +203,128 @@ def _geometry_checks(s: Nl2Samples) -> None:
                                "degrees off")
 
 
+#: Separators a file may use, in the order they are tried.
+SEPARATORS: tuple[str, ...] = ("\t", ";", ",")
+
+
+def _key(name: str) -> str:
+    """A header name reduced for matching: no quotes, spaces, ``_``, ``-`` or ``.``, lower."""
+    return "".join(c for c in _clean(name).lstrip("\ufeff").lower() if c not in ' _-."')
+
+
+#: Reduced names of the counter column (optional).
+_COUNTER_KEYS = ("no", "nr", "num", "number", "index", "#", "")
+_WANTED = {_key(n): n for n in HEADER[1:]}
+
+
+def _sniff(line: str) -> str:
+    """The separator of a header line: the first of :data:`SEPARATORS` that splits it into
+    fields naming every position and frame column."""
+    for sep in SEPARATORS:
+        keys = {_key(f) for f in next(csv.reader([line], delimiter=sep, quotechar='"'))}
+        if all(k in keys for k in _WANTED if not k.startswith("left")):
+            return sep
+    return "\t"
+
+
+def _columns(fields: list[str], file: str, line: int) -> tuple[dict[str, int], int | None]:
+    """Column index of each wanted name (``LeftX..Z`` may be absent) and of the counter."""
+    keys = [_key(f) for f in fields]
+    where: dict[str, int] = {}
+    for i, k in enumerate(keys):
+        if k in _WANTED and _WANTED[k] not in where:
+            where[_WANTED[k]] = i
+    missing = [n for n in HEADER[1:] if n not in where and not n.startswith("Left")]
+    left = [n for n in ("LeftX", "LeftY", "LeftZ") if n in where]
+    if left and len(left) < 3:
+        missing += [n for n in ("LeftX", "LeftY", "LeftZ") if n not in where]
+    if missing:
+        found = "missing " + ", ".join(missing) + " in columns " + \
+            " ".join(_clean(f) for f in fields)
+        raise TrackFormatError(file, line, "header", "the NL2 columns " + " ".join(HEADER),
+                               found)
+    counter = keys.index(_key("No.")) if _key("No.") in keys else None
+    if counter is None and keys and keys[0] in _COUNTER_KEYS and keys[0] not in _WANTED:
+        counter = 0
+    return where, counter
+
+
+def _number(text: str, sep: str) -> float:
+    text = _clean(text)
+    if sep != "," and "," in text and "." not in text:
+        text = text.replace(",", ".")  # a decimal comma (files written with ';' or tabs)
+    return float(text)
+
+
 def parse_nl2csv(lines: Iterable[str], file: str = "<csv>") -> Nl2Samples:
-    """Parse and check NL2 CSV text given as lines; see :func:`read_nl2csv`."""
-    reader = csv.reader(lines, delimiter="\t", quotechar='"')
+    """Parse and check NL2 CSV text given as lines; see :func:`read_nl2csv`.
+
+    The separator (tab, ``;`` or ``,``) is taken from the header line; header names are
+    matched without regard to case, quotes, spaces, ``_`` and ``.`` and in any order; other
+    columns are ignored; ``No.`` and ``LeftX..Z`` may be missing (Left is then ``Up x
+    Front``).
+    """
+    lines = iter(lines)
     header_line = 0
-    header = None
+    for raw in lines:
+        header_line += 1
+        if raw.strip().lstrip("\ufeff").strip():
+            break
+    else:
+        raise TrackFormatError(file, 1, "header", "the NL2 columns " + " ".join(HEADER),
+                               "an empty file")
+    raw = raw.lstrip("\ufeff").rstrip("\r\n")
+    sep = _sniff(raw)
+    header = next(csv.reader([raw], delimiter=sep, quotechar='"'))
+    while header and not header[-1].strip():
+        header.pop()
+    where, counter = _columns(header, file, header_line)
+    need = max(list(where.values()) + ([counter] if counter is not None else [])) + 1
+    order = ([("No.", counter)] if counter is not None else []) + \
+        sorted(where.items(), key=lambda item: item[1])
+    reader = csv.reader(lines, delimiter=sep, quotechar='"')
     rows: list[list[float]] = []
     row_lines: list[int] = []
+    first_no = None
     for record in reader:
-        fields = [f for f in record]
-        while fields and not fields[-1].strip():  # trailing tabs
+        fields = list(record)
+        while fields and not fields[-1].strip():  # trailing separators
             fields.pop()
         if not fields:
             continue
-        line = reader.line_num
-        if header is None:
-            header_line = line
-            header = [_clean(f) for f in fields]
-            if header and header[0].startswith("\ufeff"):
-                header[0] = header[0][1:].strip('"')
-            if tuple(header) != HEADER:
-                missing = [n for n in HEADER if n not in header]
-                found = ("missing " + ", ".join(missing)) if missing else \
-                    "columns " + " ".join(header)
-                raise TrackFormatError(file, line, "header",
-                                       "the NL2 columns " + " ".join(HEADER), found)
-            continue
-        if len(fields) != len(HEADER):
-            name = HEADER[len(fields)] if len(fields) < len(HEADER) else "row"
-            raise TrackFormatError(file, line, name, f"{len(HEADER)} tab-separated fields",
-                                   f"{len(fields)}")
-        values = []
-        for name, text in zip(HEADER, fields):
-            text = _clean(text)
+        line = header_line + reader.line_num
+        if len(fields) < need:
+            name = next(n for n, i in order if i >= len(fields))
+            raise TrackFormatError(file, line, name, f"{len(header)} fields separated by "
+                                   f"{_SEP_NAMES[sep]}", f"{len(fields)}")
+        if len(fields) > len(header):
+            raise TrackFormatError(file, line, "row", f"{len(header)} fields separated by "
+                                   f"{_SEP_NAMES[sep]}", f"{len(fields)}")
+        values = {}
+        for name, index in order:
+            text = fields[index]
             try:
-                value = float(text)
+                value = _number(text, sep)
             except ValueError:
-                raise TrackFormatError(file, line, name, "a number", repr(text)) from None
+                raise TrackFormatError(file, line, name, "a number",
+                                       repr(_clean(text))) from None
             if not math.isfinite(value):
-                raise TrackFormatError(file, line, name, "a finite number", repr(text))
-            values.append(value)
-        if values[0] != len(rows) + 1:
-            raise TrackFormatError(file, line, "No.", f"row number {len(rows) + 1}",
-                                   _clean(fields[0]))
-        rows.append(values[1:])
+                raise TrackFormatError(file, line, name, "a finite number", repr(_clean(text)))
+            values[name] = value
+        if counter is not None:
+            if first_no is None:
+                first_no = values["No."] if values["No."] in (0.0, 1.0) else 1.0
+            if values["No."] != first_no + len(rows):
+                raise TrackFormatError(file, line, "No.", f"row number {first_no + len(rows):g}",
+                                       _clean(fields[counter]))
+        rows.append([values[n] if n in values else 0.0 for n in HEADER[1:]])
         row_lines.append(line)
-    if header is None:
-        raise TrackFormatError(file, 1, "header", "the NL2 columns " + " ".join(HEADER),
-                               "an empty file")
     if len(rows) < MIN_ROWS:
         raise TrackFormatError(file, row_lines[-1] if row_lines else header_line, "rows",
                                f"at least {MIN_ROWS} sample rows", str(len(rows)))
     data = np.array(rows, dtype=np.float64)
+    if "LeftX" not in where:
+        data[:, 6:9] = np.cross(data[:, 9:12], data[:, 3:6])
     samples = Nl2Samples(position=data[:, 0:3], front=data[:, 3:6], left=data[:, 6:9],
                          up=data[:, 9:12], lines=np.array(row_lines), file=str(file))
     _frame_checks(samples)
@@ -260,8 +332,12 @@ def parse_nl2csv(lines: Iterable[str], file: str = "<csv>") -> Nl2Samples:
     return samples
 
 
+_SEP_NAMES = {"\t": "tabs", ";": "semicolons", ",": "commas"}
+
+
 def read_nl2csv(path: str | os.PathLike) -> Nl2Samples:
-    """Read and check an NL2 track spline CSV.
+    """Read and check an NL2 track spline CSV (UTF-8, or UTF-16 with a byte-order mark; the
+    layout variants of :func:`parse_nl2csv`).
 
     Raises
     ------
@@ -273,11 +349,12 @@ def read_nl2csv(path: str | os.PathLike) -> Nl2Samples:
     """
     name = os.fspath(path)
     raw = Path(path).read_bytes()
+    encoding = "utf-16" if raw[:2] in (b"\xff\xfe", b"\xfe\xff") else "utf-8-sig"
     try:
-        text = raw.decode("utf-8-sig")
+        text = raw.decode(encoding)
     except UnicodeDecodeError as err:
         line = raw[:err.start].count(b"\n") + 1
-        raise TrackFormatError(name, line, "text", "UTF-8 text",
+        raise TrackFormatError(name, line, "text", "UTF-8 (or UTF-16 with a BOM) text",
                                f"byte 0x{raw[err.start]:02x}") from None
     return parse_nl2csv(io.StringIO(text, newline=None), name)
 
@@ -291,7 +368,8 @@ def fit_samples(samples: Nl2Samples, **kwargs):
 
 def import_nl2csv(path: str | os.PathLike, *, tolerance: float = 0.01,
                   angle_tolerance_deg: float = 0.1, name: str | None = None,
-                  style: str = "default", closed: bool | None = None) -> Track:
+                  style: str = "default", closed: bool | None = None, mode: str = "auto",
+                  knot_spacing: float | None = None) -> Track:
     """Read an NL2 track spline CSV and fit a :class:`~tcoaster.track.Track` to it.
 
     Parameters
@@ -309,12 +387,18 @@ def import_nl2csv(path: str | os.PathLike, *, tolerance: float = 0.01,
     closed : bool, optional
         Force a circuit (True) or an open track (False); default: detect (see
         :func:`tcoaster.track.nl2fit.detect_closed`).
+    mode : {"auto", "exact", "noisy"}
+        Fit the rows as exact data or as noisy measurements; ``auto`` decides by their
+        estimated scatter (:func:`tcoaster.track.nl2fit.fit_samples`).
+    knot_spacing : float, optional
+        Key-point spacing (m) of a noisy fit (default 1 m).
     """
     samples = read_nl2csv(path)
     if name is None:
         name = default_name(path)
     return fit_samples(samples, tolerance=tolerance, angle_tolerance_deg=angle_tolerance_deg,
-                       name=name, style=style, closed=closed).track
+                       name=name, style=style, closed=closed, mode=mode,
+                       knot_spacing=knot_spacing).track
 
 
 def default_name(path: str | os.PathLike) -> str:

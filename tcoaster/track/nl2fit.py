@@ -19,6 +19,10 @@ The algorithm (``docs/interchange.md`` has the reasoning):
 3. **Roll-rate jumps between samples** (:func:`roll_kinks`): where the sampled roll shows a
    jump of the roll rate inside an interval, a sample is inserted there and steps 1 and 2 run
    once more, so the jump becomes a key point instead of being smeared over the interval.
+
+That is the ``exact`` fit, for rows without scatter (tcoaster's own exports). Rows that
+scatter (real NL2 exports) get the ``noisy`` fit of :mod:`tcoaster.track.nl2noise` instead;
+:func:`fit_samples` picks by the scatter it estimates from the rows.
 """
 from __future__ import annotations
 
@@ -29,6 +33,7 @@ import numpy as np
 
 from ..errors import OptionError
 from .model import Segment, Track
+from .nl2noise import KNOT_SPACING_M, estimate_noise, fit_noisy, is_noisy
 
 #: Newton reparameterizations tried before a segment is split.
 REPARAMETERIZE = 6
@@ -43,6 +48,10 @@ MAX_ROUNDS = 60
 CLOSING_GAP_SPACINGS = 2.0
 #: Largest angle (degrees) between the end Fronts and the closing gap for a circuit.
 CLOSING_ANGLE_DEG = 5.0
+#: How rows are fitted: detect from their scatter, as exact data, or as measurements.
+FIT_MODES: tuple[str, ...] = ("auto", "exact", "noisy")
+#: Shortest key-point spacing of a noisy fit (m).
+MIN_KNOT_SPACING_M = 0.5
 
 
 @dataclass(frozen=True, eq=False)
@@ -63,6 +72,11 @@ class FitResult:
         Roll-fitting rounds used (of the last pass).
     inserted : int
         Samples inserted where the roll rate jumps between two rows (:func:`roll_kinks`).
+    mode : str
+        ``"exact"`` or ``"noisy"``: how the rows were fitted (:func:`fit_samples`).
+    noise : tuple of 3 float
+        Scatter estimated from the rows (:func:`~tcoaster.track.nl2noise.estimate_noise`):
+        positions (m), Front and Up (rad).
     """
 
     track: Track
@@ -71,6 +85,8 @@ class FitResult:
     max_front_error_deg: float
     rounds: int
     inserted: int = 0
+    mode: str = "exact"
+    noise: tuple = (0.0, 0.0, 0.0)
 
 
 def _bezier(ctrl: np.ndarray, u: np.ndarray, order: int = 0) -> np.ndarray:
@@ -267,7 +283,8 @@ def _make_track(pieces, rolls, name, style, closed, up0) -> Track:
 
 def fit_samples(samples, *, tolerance: float = 0.01, angle_tolerance_deg: float = 0.1,
                 name: str = "imported", style: str = "default",
-                closed: bool | None = None) -> FitResult:
+                closed: bool | None = None, mode: str = "auto",
+                knot_spacing: float | None = None) -> FitResult:
     """Fit a track to NL2 samples (:class:`~tcoaster.track.nl2csv.Nl2Samples`).
 
     Parameters
@@ -285,6 +302,15 @@ def fit_samples(samples, *, tolerance: float = 0.01, angle_tolerance_deg: float 
         ``None`` detects a circuit (:func:`detect_closed`); True forces one (the closing
         segment is fitted across the gap, or the last sample is snapped onto the first when
         they coincide); False makes an open track.
+    mode : {"auto", "exact", "noisy"}
+        ``exact`` fits the rows as exact data (the algorithm above); ``noisy`` fits them as
+        measurements (:mod:`tcoaster.track.nl2noise`: least-squares splines, key points every
+        ``knot_spacing`` m, ``rollInterpolation smooth``); ``auto`` (default) picks ``noisy``
+        when the scatter estimated from the rows is above
+        :data:`~tcoaster.track.nl2noise.NOISE_FLOOR_M` / ``NOISE_FLOOR_RAD``.
+    knot_spacing : float, optional
+        Arc length (m) between key points of a noisy fit (default
+        :data:`~tcoaster.track.nl2noise.KNOT_SPACING_M`).
 
     Returns
     -------
@@ -294,6 +320,14 @@ def fit_samples(samples, *, tolerance: float = 0.01, angle_tolerance_deg: float 
         if isinstance(value, bool) or not isinstance(value, (int, float)) or \
                 not (math.isfinite(value) and value > 0):
             raise OptionError(f"import: {label} must be a positive number, found {value!r}")
+    fit_mode = mode
+    if fit_mode not in FIT_MODES:
+        raise OptionError(f"--fit: expected one of {', '.join(FIT_MODES)}, found {mode!r}")
+    spacing = KNOT_SPACING_M if knot_spacing is None else knot_spacing
+    if isinstance(spacing, bool) or not isinstance(spacing, (int, float)) or \
+            not (math.isfinite(spacing) and spacing >= MIN_KNOT_SPACING_M):
+        raise OptionError(f"--knot-spacing: expected a length >= {MIN_KNOT_SPACING_M:g} m, "
+                          f"found {knot_spacing!r}")
     points = samples.position.copy()
     fronts = _unit_rows(samples.front)
     ups = samples.up
@@ -310,6 +344,9 @@ def fit_samples(samples, *, tolerance: float = 0.01, angle_tolerance_deg: float 
         fronts = np.vstack([fronts, fronts[:1]])
         ups = np.vstack([ups, ups[:1]])
     is_closed = mode != "open"
+    noise = estimate_noise(points, fronts, ups)
+    if fit_mode == "noisy" or (fit_mode == "auto" and is_noisy(noise)):
+        return _noisy_result(points, fronts, ups, mode, noise, spacing, name, style)
     fit = _fit_chain(points, fronts, ups, tolerance, angle_tolerance_deg, name, style,
                      is_closed)
     kinks = roll_kinks(fit["s"], fit["theta"], math.radians(angle_tolerance_deg))
@@ -331,7 +368,16 @@ def fit_samples(samples, *, tolerance: float = 0.01, angle_tolerance_deg: float 
                      max_up_error_deg=float(np.degrees(np.arccos(np.clip(up_cos.min(), -1, 1)))),
                      max_front_error_deg=float(np.degrees(np.arccos(np.clip(front_cos.min(),
                                                                             -1, 1)))),
-                     rounds=fit["rounds"], inserted=len(kinks))
+                     rounds=fit["rounds"], inserted=len(kinks), mode="exact", noise=noise)
+
+
+def _noisy_result(points, fronts, ups, closing, noise, knot_spacing, name, style) -> FitResult:
+    closing = "open" if closing == "open" else "repeat"  # a gap has been closed by a row
+    fit = fit_noisy(points, fronts, ups, closing, noise, float(knot_spacing), name, style)
+    return FitResult(track=fit["track"], max_position_error_m=float(fit["distance"].max()),
+                     max_up_error_deg=float(np.degrees(np.abs(fit["roll"]).max())),
+                     max_front_error_deg=float(np.degrees(fit["front"].max())), rounds=1,
+                     inserted=0, mode="noisy", noise=noise)
 
 
 def _fit_chain(points, fronts, ups, tolerance, angle_tolerance_deg, name, style,
