@@ -8,6 +8,7 @@ in the same run; the first frame (compilation or offline-cache load) is timed se
     python benchmarks/render.py [--size 1280x720] [--frames 60] [--rings 3125] [--arch cpu]
                                 [--llvmpipe]
     python benchmarks/render.py --track default [--frames 60] [--lod 0 auto] [--llvmpipe]
+    python benchmarks/render.py --pipeline [--track default] [--pipeline-frames 30 120]
 
 ``--llvmpipe`` adds Mesa's software OpenGL (moderngl, EGL standalone context; not a tcoaster
 dependency) drawing the same triangles with the same shading, interleaved with the others, and
@@ -19,6 +20,16 @@ and llvmpipe draws exactly the same triangles), viewed by ``tcoaster render``'s 
 (the matrices ``--dump-cameras`` writes) at ``--frames`` times spread evenly over the whole
 ride, with the ride's sky, fog, lighting and the style's culling; each ``--lod`` entry (``0``,
 ``1``, ... or ``auto``: :func:`tcoaster.render.lod.select_lod` per frame) is one table.
+
+``--pipeline`` times what a user waits for: the whole ``render_ride`` to ``.mp4`` (simulate,
+place train and cameras, rasterize, HUD, read back, encode) for ``N1`` and ``N2`` frames from
+ride time ``--start``, and the writer alone (the same ffmpeg/libx264 command) encoding the same
+frames (made by :func:`tcoaster.render.render_stills`), interleaved; the difference over
+``N2 - N1`` frames is the marginal cost per frame (start-up cancels). Three scenes: ``bare``
+(``--lod 0 --no-world --no-hud --no-train``), ``full`` (textured world, HUD, train, LOD
+auto) and ``full, flat world`` (the same with the style's textures off: the old world). Then one render is profiled: ffmpeg's CPU time (children rusage) and the wall time of
+the render thread's steps. (A Mesa llvmpipe + x264 loop is not part of it: moderngl is not
+installed on the measuring machine.)
 """
 from __future__ import annotations
 
@@ -291,6 +302,132 @@ def bench(title, vnc, frames, opts, rasterizers, gl, w, h):
           f"{len(frames)} frames: {inter / max(union, 1):.5f} (worst frame {worst:.5f})")
 
 
+# -- the whole pipeline: render command vs the encoder alone ------------------------------------
+PIPELINE_SCENES = {
+    "bare": dict(lod=0, world=False, hud=False, train=False),
+    "full": dict(lod="auto", world=True, hud=True, train=True),
+    "full, flat world": dict(lod="auto", world=True, hud=True, train=True, style="flat"),
+}
+
+
+def _flat_style(track):
+    """The track's style with the ``[world]`` textures off (the flat ground and the sky
+    gradient of the untextured world)."""
+    import dataclasses
+
+    from tcoaster.render.ride import _load_track
+    from tcoaster.styles import style_for_track
+
+    sty = style_for_track(_load_track(track))
+    return dataclasses.replace(sty, world=dataclasses.replace(
+        sty.world, ground_texture=None, sky_texture=None, sky_top_texture=None))
+
+
+def _timed_render(track, out, n, w, h, start, opts):
+    """Wall seconds of one whole ``render_ride`` call of ``n`` frames (start-up included)."""
+    from tcoaster.render.ride import render_ride
+
+    t0 = time.perf_counter()
+    render_ride(track, out, frames=n, size=(w, h), start=start, progress=False, quiet=True,
+                **opts)
+    return time.perf_counter() - t0
+
+
+def _timed_encode(out, frames, w, h):
+    """Wall seconds of the writer alone (same ffmpeg command) encoding ``frames``."""
+    from tcoaster.render.video import FrameWriter
+
+    t0 = time.perf_counter()
+    with FrameWriter(out, w, h, 30.0, quiet=True) as writer:
+        for f in frames:
+            writer.write(f)
+    return time.perf_counter() - t0
+
+
+class _Profile:
+    """Wall time spent in the named functions of one render (wrapped for the run)."""
+
+    def __init__(self):
+        import tcoaster.render.hud as hud
+        import tcoaster.render.lod as lod
+        import tcoaster.render.raster as raster
+        import tcoaster.render.scene as scene
+        import tcoaster.render.video as video
+
+        self.targets = [(raster.Rasterizer, "render", "rasterize (kernels + front end)"),
+                        (hud, "draw_hud", "HUD (OpenCV)"),
+                        (scene.RideScene, "place_train", "train placement"),
+                        (scene.RideScene, "indices", "index arrays (LOD ranges)"),
+                        (lod, "select_lod", "LOD selection"),
+                        (video.FrameWriter, "write", "writer.write (copy + queue)")]
+        self.totals = {label: 0.0 for _, _, label in self.targets}
+        self._saved = []
+
+    def __enter__(self):
+        for owner, name, label in self.targets:
+            fn = getattr(owner, name)
+            self._saved.append((owner, name, fn))
+
+            def wrapped(*a, _fn=fn, _label=label, **k):
+                t0 = time.perf_counter()
+                try:
+                    return _fn(*a, **k)
+                finally:
+                    self.totals[_label] += time.perf_counter() - t0
+            setattr(owner, name, wrapped)
+        return self
+
+    def __exit__(self, *exc):
+        for owner, name, fn in self._saved:
+            setattr(owner, name, fn)
+
+
+def pipeline(track: str, w: int, h: int, n1: int, n2: int, start: float, repeats: int) -> None:
+    """Marginal ms per frame of the whole render command (``render_ride`` to ``.mp4``,
+    frames ``n2 - n1`` more) and of the encoder alone on the same frames, interleaved
+    (command, encoder, command, encoder, ...), then where one render's time went."""
+    import os
+    import resource
+    import tempfile
+
+    from tcoaster.render.ride import render_stills
+
+    print(f"pipeline: {track}, {w}x{h}, frames {n1} and {n2} from ride time {start:g} s, "
+          f"{repeats} interleaved repeats; libx264 veryfast yuv420p (imageio-ffmpeg)")
+    tmp = tempfile.mkdtemp()
+    out = os.path.join(tmp, "p.mp4")
+    for name, opts in PIPELINE_SCENES.items():
+        if opts.get("style") == "flat":
+            opts = dict(opts, style=_flat_style(track))
+        stills = render_stills(track, start + np.arange(n2) / 30.0, size=(w, h),
+                               **{k: v for k, v in opts.items()})
+        _timed_render(track, out, 2, w, h, start, opts)           # compile / cache load
+        cmd = {n1: [], n2: []}
+        enc = {n1: [], n2: []}
+        for _ in range(repeats):
+            for n in (n1, n2):
+                cmd[n].append(_timed_render(track, out, n, w, h, start, opts))
+                enc[n].append(_timed_encode(out, stills[:n], w, h))
+        d = n2 - n1
+        cm = [1e3 * (b - a) / d for a, b in zip(cmd[n1], cmd[n2])]
+        em = [1e3 * (b - a) / d for a, b in zip(enc[n1], enc[n2])]
+        ratios = [c / e for c, e in zip(cm, em)]
+        shown = {k: (v if k != "style" else "textures none") for k, v in opts.items()}
+        print(f"  {name} ({shown}): whole command {min(cm):.1f}-{max(cm):.1f} ms/frame, "
+              f"encoder alone {min(em):.1f}-{max(em):.1f} ms/frame, ratio "
+              f"{min(ratios):.2f}-{max(ratios):.2f}x (per repeat: "
+              + ", ".join(f"{r:.2f}" for r in ratios) + ")")
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
+        with _Profile() as prof:
+            t = _timed_render(track, out, n2, w, h, start, opts)
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        ff = (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)
+        print(f"    profile of one {n2}-frame render ({1e3 * t / n2:.1f} ms/frame wall): "
+              f"ffmpeg CPU {1e3 * ff / n2:.1f} ms/frame; in the render thread "
+              + ", ".join(f"{k} {1e3 * v / n2:.2f}" for k, v in prof.totals.items())
+              + " ms/frame")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--size", default="1280x720")
@@ -306,6 +443,12 @@ def main() -> None:
                     help="design:tile_size entries (default atomic:32 tiled:32 tiled:16; "
                          "atomic:32 with --track)")
     ap.add_argument("--llvmpipe", action="store_true", help="also time Mesa llvmpipe")
+    ap.add_argument("--pipeline", action="store_true",
+                    help="the whole render command vs the encoder alone (marginal ms/frame)")
+    ap.add_argument("--pipeline-frames", type=int, nargs=2, default=[30, 120],
+                    metavar=("N1", "N2"), help="the two video lengths of --pipeline")
+    ap.add_argument("--start", type=float, default=30.0, help="--pipeline's ride time (s)")
+    ap.add_argument("--repeats", type=int, default=2, help="--pipeline's interleaved repeats")
     args = ap.parse_args()
     if args.configs is None:
         args.configs = ["atomic:32"] if args.track else ["atomic:32", "tiled:32", "tiled:16"]
@@ -316,6 +459,10 @@ def main() -> None:
     print(f"machine: {platform.processor() or platform.machine()}, {platform.system()}, "
           f"python {platform.python_version()}, taichi arch {arch}, image {w}x{h}, "
           f"ssaa {args.ssaa}")
+    if args.pipeline:
+        pipeline(args.track or "default", w, h, *args.pipeline_frames, args.start,
+                 args.repeats)
+        return
     if args.track:
         vnc, runs, opts, info = track_frames(args.track, args.frames, w, h, args.lod)
         print(info)

@@ -6,7 +6,8 @@ import taichi as ti
 
 from .raster import (INDEX_MASK, LANES, func_empty, func_f, func_split_count, func_split_item,
                      keys_2d)
-from .types import f32_1d, f32_2d, i32_1d, i32_2d, i64_2d, u8_3d, u32_2d, vf3_1d, vi3_1d
+from .types import (f32_1d, f32_2d, f32_3d, i32_1d, i32_2d, i64_2d, u8_3d, u32_2d, vf3_1d,
+                    vi3_1d)
 
 @ti.func
 def func_sky(px, py, ray0, ray_dx, ray_dy, sky_zenith, sky_horizon):
@@ -44,8 +45,13 @@ plane_1d = ti.types.ndarray(dtype=ti.types.vector(PLANE_STRIDE, ti.f32), ndim=1)
 #: (offset, length). Directions in world coordinates, colours 0..1.
 PARAMS = {"eye": (0, 3), "sun_dir": (3, 3), "sun_intensity": (6, 1), "ambient": (7, 1),
           "fog_start": (8, 1), "fog_scale": (9, 1), "fog_color": (10, 3), "ray0": (13, 3),
-          "ray_dx": (16, 3), "ray_dy": (19, 3), "sky_zenith": (22, 3), "sky_horizon": (25, 3)}
-N_PARAMS = 28
+          "ray_dx": (16, 3), "ray_dy": (19, 3), "sky_zenith": (22, 3), "sky_horizon": (25, 3),
+          "textured": (28, 1)}
+N_PARAMS = 29
+#: ``tri_flag`` bits added by :func:`kernel_planes`: a flat slot (lit once), a textured slot
+#: (its colour planes hold u / w and v / w, ``tri_plane[26]`` the texture), an unlit one (a
+#: textured triangle whose normal is zero: texel times colour, no light and no fog).
+FLAG_FLAT, FLAG_TEXTURED, FLAG_UNLIT = 8, 16, 32
 
 
 @ti.func
@@ -65,15 +71,20 @@ def func_params(params: ti.template()):
 
 @ti.func
 def func_slot_planes(slot, flag, vertices: ti.template(), normals: ti.template(),
-                     colors: ti.template(), indices: ti.template(), tri_screen: ti.template(),
-                     tri_bary: ti.template(), tri_flag: ti.template(), tri_bbox: ti.template(),
-                     params: ti.template(), tri_plane: ti.template()):
+                     colors: ti.template(), uvs: ti.template(), indices: ti.template(),
+                     tri_screen: ti.template(), tri_bary: ti.template(), tri_flag: ti.template(),
+                     tri_bbox: ti.template(), params: ti.template(), tri_plane: ti.template()):
     """:func:`kernel_planes` for one drawn slot (``flag`` its nonzero flag)."""
     sun_dir = func_vec3_at(params, 3)
     sun_intensity = params[6]
     ambient = params[7]
     i_t = slot // 2
     vi = indices[i_t & INDEX_MASK]
+    tex = -1  # the texture of a textured triangle (its first vertex's uvs[.., 2] >= 0)
+    if params[28] > func_f(0.0):
+        t0 = func_vec3(uvs, vi[0])[2]
+        if t0 >= func_f(0.0):
+            tex = ti.cast(t0, ti.i32)
     # attributes (x/w, n/w, c/w, 1/w) of the slot's three screen corners
     q = ti.Matrix.zero(ti.f32, 3, 10)
     flip = func_f(1.0)
@@ -95,7 +106,10 @@ def func_slot_planes(slot, flag, vertices: ti.template(), normals: ti.template()
         for j in ti.static(range(3)):
             pos += src[j] * func_vec3(vertices, vi[j])
             nrm += src[j] * func_vec3(normals, vi[j])
-            alb += src[j] * func_vec3(colors, vi[j])
+            if tex >= 0:  # (u, v, texture): the colour planes carry u / w and v / w
+                alb += src[j] * func_vec3(uvs, vi[j])
+            else:
+                alb += src[j] * func_vec3(colors, vi[j])
         for c in ti.static(range(3)):
             q[k, c] = pos[c] * iw
             q[k, 3 + c] = nrm[c] * iw * flip
@@ -127,35 +141,51 @@ def func_slot_planes(slot, flag, vertices: ti.template(), normals: ti.template()
                                 + ti.cast(gy, ti.f64) * ry, ti.f32)
         pl[3 + 3 * c] = gx
         pl[4 + 3 * c] = gy
-    # flat: one normal and one colour (e.g. the ground, boxes): light it once here
+    # flat: one normal and one colour (e.g. the ground, boxes): light it once here; a textured
+    # triangle is always lit flat, by its first vertex's normal and colour
     n0 = func_vec3(normals, vi[0])
     c0 = func_vec3(colors, vi[0])
-    if all(n0 == func_vec3(normals, vi[1])) and all(n0 == func_vec3(normals, vi[2])) \
+    flat = 0
+    if tex >= 0:
+        flat = 1
+    elif all(n0 == func_vec3(normals, vi[1])) and all(n0 == func_vec3(normals, vi[2])) \
             and all(c0 == func_vec3(colors, vi[1])) \
             and all(c0 == func_vec3(colors, vi[2])):
-        n0 = n0 * (flip * ti.rsqrt(ti.max(n0.norm_sqr(), func_f(1e-30))))
+        flat = 1
+    if flat:
+        bits = FLAG_FLAT
+        n2 = n0.norm_sqr()
+        n0 = n0 * (flip * ti.rsqrt(ti.max(n2, func_f(1e-30))))
         lit = c0 * (ambient + sun_intensity * ti.max(n0.dot(sun_dir), func_f(0.0)))
+        if tex >= 0:
+            bits |= FLAG_TEXTURED
+            pl[26] = ti.cast(tex, ti.f32)  # in place of the third colour plane
+            if n2 == func_f(0.0):
+                bits |= FLAG_UNLIT
+                lit = c0
         for c in ti.static(range(3)):
             pl[11 + c] = lit[c]  # in place of the normal planes
-        tri_flag[slot] = flag | 8
+        tri_flag[slot] = flag | bits
     tri_plane[slot & SLOT_MASK] = pl
 
 
 @ti.kernel
-def kernel_planes(vertices: vf3_1d, normals: vf3_1d, colors: vf3_1d, indices: vi3_1d,
-                  tri_screen: f32_2d, tri_bary: f32_2d, tri_flag: i32_1d, tri_bbox: i32_2d,
-                  n_slots: ti.i32, params: f32_1d, tri_plane: plane_1d):
+def kernel_planes(vertices: vf3_1d, normals: vf3_1d, colors: vf3_1d, uvs: vf3_1d,
+                  indices: vi3_1d, tri_screen: f32_2d, tri_bary: f32_2d, tri_flag: i32_1d,
+                  tri_bbox: i32_2d, n_slots: ti.i32, params: f32_1d, tri_plane: plane_1d):
     """Per drawn slot, the screen-space planes the shading pass interpolates (pass after
     raster): ``tri_plane[slot, 0:2]`` the origin (the box's first pixel centre), then for
     ``1 / w`` and ``attribute / w`` of position, normal (flipped for back faces) and colour,
     10 planes of 3 floats ``(value at the origin, d/dx, d/dy)``; a flat slot (flag + 8) holds
-    its lit colour in ``[11:14]`` instead of the normal planes. Perspective-correct value at a
-    point = plane(attribute / w) / plane(1 / w), as the screen weights divided by w and
-    renormalized."""
+    its lit colour in ``[11:14]`` instead of the normal planes; a textured slot (flag + 16,
+    always flat; ``uvs`` read only when ``params`` has ``textured`` set) holds the planes of
+    ``u / w`` and ``v / w`` in place of the first two colour planes and its texture in
+    ``[26]``. Perspective-correct value at a point = plane(attribute / w) / plane(1 / w), as
+    the screen weights divided by w and renormalized."""
     for slot in range(n_slots):
         flag = tri_flag[slot]
         if flag != 0:
-            func_slot_planes(slot, flag, vertices, normals, colors, indices, tri_screen,
+            func_slot_planes(slot, flag, vertices, normals, colors, uvs, indices, tri_screen,
                              tri_bary, tri_flag, tri_bbox, params, tri_plane)
 
 
@@ -166,23 +196,29 @@ def func_plane(pl, c: ti.template(), dx, dy):
 
 @ti.func
 def func_surface(tri_plane: ti.template(), slot, flag, px, py, eye, sun_dir, sun_intensity,
-                 ambient, fog_start, fog_scale, fog_color):
+                 ambient, fog_start, fog_scale, fog_color, tex_rgb: ti.template()):
     """Lambert + ambient + distance fog at pixel point (px, py) of triangle ``slot`` (its
     ``flag``), from its perspective-correct position, normal and colour
-    (:func:`kernel_planes`; a flat slot brings its lit colour)."""
+    (:func:`kernel_planes`; a flat slot brings its lit colour, a textured one multiplies it
+    by the sample's texel colour in ``tex_rgb[3, H, W]``, written by
+    :func:`tcoaster.kernels.texture.kernel_texture`; an unlit one has no fog)."""
     pl = tri_plane[slot]
     dx = px - pl[0]
     dy = py - pl[1]
     inv = func_f(1.0) / ti.max(func_plane(pl, 9, dx, dy), func_f(1e-30))
     pos = ti.Vector([func_plane(pl, c, dx, dy) for c in ti.static(range(3))])
     col = ti.Vector([pl[11], pl[12], pl[13]])  # flat slot: lit colour from kernel_planes
+    if flag & FLAG_TEXTURED != 0:  # (px, py) is a sample centre: truncation gives its index
+        ix = ti.cast(px, ti.i32)
+        iy = ti.cast(py, ti.i32)
+        col = col * ti.Vector([tex_rgb[c, iy, ix] for c in ti.static(range(3))], dt=ti.f32)
     if flag & 8 == 0:
         nrm = ti.Vector([func_plane(pl, c, dx, dy) for c in ti.static(range(3, 6))])
         alb = ti.Vector([func_plane(pl, c, dx, dy) for c in ti.static(range(6, 9))])
         # the normal's 1 / w cancels in the normalization
         nrm = nrm * ti.rsqrt(ti.max(nrm.norm_sqr(), func_f(1e-30)))
         col = alb * inv * (ambient + sun_intensity * ti.max(nrm.dot(sun_dir), func_f(0.0)))
-    if fog_scale > 0:
+    if fog_scale > 0 and flag & FLAG_UNLIT == 0:
         # distance = |pos / w' - eye| = |pos - eye w'| / w' with w' = plane(1 / w); ti.sqrt of
         # norm_sqr (Vector.norm() adds an f64 epsilon, which made this f64 code), and only
         # beyond fog_start
@@ -198,7 +234,8 @@ def func_surface(tri_plane: ti.template(), slot, flag, px, py, eye, sun_dir, sun
 @ti.func
 def func_pixel_color(x, y, ssaa: ti.template(), packed: ti.template(), tri_plane: ti.template(),
                      tri_flag: ti.template(), eye, sun_dir, sun_intensity, ambient, fog_start,
-                     fog_scale, fog_color, ray0, ray_dx, ray_dy, sky_zenith, sky_horizon):
+                     fog_scale, fog_color, ray0, ray_dx, ray_dy, sky_zenith, sky_horizon,
+                     tex_rgb: ti.template()):
     """The mean colour of the ``ssaa x ssaa`` samples of output pixel (x, y) (reads only:
     :func:`func_reset_pixel` empties them afterwards)."""
     acc = ti.Vector.zero(ti.f32, 3)
@@ -214,7 +251,8 @@ def func_pixel_color(x, y, ssaa: ti.template(), packed: ti.template(), tri_plane
             else:
                 slot = ti.cast(key & SLOT_MASK, ti.i32)  # the low word; see SLOT_MASK
                 acc += func_surface(tri_plane, slot, tri_flag[slot], px, py, eye, sun_dir,
-                                    sun_intensity, ambient, fog_start, fog_scale, fog_color)
+                                    sun_intensity, ambient, fog_start, fog_scale, fog_color,
+                                    tex_rgb)
     if ti.static(ssaa > 1):
         acc = acc * func_f(1.0 / (ssaa * ssaa))
     return acc
@@ -243,7 +281,7 @@ def func_store_rgb(image: ti.template(), y, x, col):
 
 @ti.kernel
 def kernel_shade(packed: i64_2d, tri_plane: plane_1d, tri_flag: i32_1d, ssaa: ti.template(),
-                 params: f32_1d, n_threads: ti.i32, image: u8_3d):
+                 params: f32_1d, n_threads: ti.i32, image: u8_3d, tex_rgb: f32_3d):
     """Last pass of both designs: shade the visible surface of every sample and box-filter
     ``ssaa x ssaa`` samples into one RGB pixel of ``image[H, W, 3]`` uint8 (``packed`` is
     ``[H ssaa, W ssaa]``). ``ssaa`` is a compile-time constant: one instance per factor.
@@ -253,7 +291,8 @@ def kernel_shade(packed: i64_2d, tri_plane: plane_1d, tri_flag: i32_1d, ssaa: ti
     ``sun_dir`` points towards the sun (unit); colour = albedo (ambient
     + sun_intensity max(0, n . sun_dir)), then mixed towards ``fog_color`` by
     clamp((distance - fog_start) fog_scale) when ``fog_scale > 0`` (1 / (end - start)).
-    Uncovered samples get :func:`func_sky` (``ray*`` in sample coordinates).
+    Uncovered samples get :func:`func_sky` (``ray*`` in sample coordinates). ``tex_rgb`` holds
+    the textured samples' texel colours (:func:`tcoaster.kernels.texture.kernel_texture`).
     """
     # rows in parallel (a 2-D ndrange cost ~2x here), spread over the CPU threads
     # (:data:`tcoaster.kernels.raster.SPLIT_MIN`)
@@ -267,7 +306,7 @@ def kernel_shade(packed: i64_2d, tri_plane: plane_1d, tri_flag: i32_1d, ssaa: ti
         for x in range(image.shape[1]):
             col = func_pixel_color(x, y, ssaa, packed, tri_plane, tri_flag, eye, sun_dir,
                                    sun_intensity, ambient, fog_start, fog_scale, fog_color, ray0,
-                                   ray_dx, ray_dy, sky_zenith, sky_horizon)
+                                   ray_dx, ray_dy, sky_zenith, sky_horizon, tex_rgb)
             func_reset_pixel(x, y, ssaa, packed)
             func_store_rgb(image, y, x, col)
 
@@ -275,7 +314,7 @@ def kernel_shade(packed: i64_2d, tri_plane: plane_1d, tri_flag: i32_1d, ssaa: ti
 @ti.kernel
 def kernel_shade_words(packed: i64_2d, tri_plane: plane_1d, tri_flag: i32_1d,
                        ssaa: ti.template(), params: f32_1d, n_threads: ti.i32,
-                       image: u32_2d):
+                       image: u32_2d, tex_rgb: f32_3d):
     """:func:`kernel_shade` for widths divisible by 4, writing the same bytes as 32-bit words:
     ``image`` is the ``[H, W, 3]`` uint8 image viewed as ``[H, 3 W / 4]`` uint32 (little
     endian), and each thread step stores 4 pixels as 3 words (in a micro-benchmark the byte
@@ -295,7 +334,7 @@ def kernel_shade_words(packed: i64_2d, tri_plane: plane_1d, tri_flag: i32_1d,
                 col = func_pixel_color(
                     4 * x4 + j, y, ssaa, packed, tri_plane, tri_flag, eye, sun_dir,
                     sun_intensity, ambient, fog_start, fog_scale, fog_color, ray0, ray_dx,
-                    ray_dy, sky_zenith, sky_horizon)
+                    ray_dy, sky_zenith, sky_horizon, tex_rgb)
                 for c in ti.static(range(3)):
                     b = ti.static(3 * j + c)  # byte index in the 12-byte group
                     v = func_byte(col[c])
@@ -370,9 +409,11 @@ def func_sky_lanes(px, py, ray0, ray_dx, ray_dy, sky_zenith, sky_horizon):
 
 @ti.func
 def func_surface_lanes(tri_plane: ti.template(), slot, flag, px, py, eye, sun_dir,
-                       sun_intensity, ambient, fog_start, fog_scale, fog_color):
+                       sun_intensity, ambient, fog_start, fog_scale, fog_color,
+                       tex_groups: ti.template(), gy, gx):
     """:func:`func_surface` for ``LANES`` samples of one slot (``px`` a vector, one row):
-    the three channels as lane vectors."""
+    the three channels as lane vectors (a textured slot's texels are lane group ``(gy, gx)``
+    of ``tex_groups``, :data:`texg_3d`)."""
     pl = tri_plane[slot]
     dx = px - pl[0]
     dy = py - pl[1]
@@ -382,7 +423,11 @@ def func_surface_lanes(tri_plane: ti.template(), slot, flag, px, py, eye, sun_di
     r = zero + pl[11]
     g = zero + pl[12]
     b = zero + pl[13]
-    if flag & 8 == 0:
+    if flag & FLAG_TEXTURED != 0:
+        r = r * tex_groups[0, gy, gx]
+        g = g * tex_groups[1, gy, gx]
+        b = b * tex_groups[2, gy, gx]
+    elif flag & 8 == 0:
         nx = func_plane_lanes(pl, 3, dx, dy)
         ny = func_plane_lanes(pl, 4, dx, dy)
         nz = func_plane_lanes(pl, 5, dx, dy)
@@ -395,7 +440,7 @@ def func_surface_lanes(tri_plane: ti.template(), slot, flag, px, py, eye, sun_di
         r = func_plane_lanes(pl, 6, dx, dy) * inv * light
         g = func_plane_lanes(pl, 7, dx, dy) * inv * light
         b = func_plane_lanes(pl, 8, dx, dy) * inv * light
-    if fog_scale > 0:
+    if fog_scale > 0 and flag & FLAG_UNLIT == 0:
         qx = func_plane_lanes(pl, 0, dx, dy) - eye[0] * w
         qy = func_plane_lanes(pl, 1, dx, dy) - eye[1] * w
         qz = func_plane_lanes(pl, 2, dx, dy) - eye[2] * w
@@ -425,6 +470,9 @@ def func_class(key) -> ti.i32:
 #: stores whole vectors. Taichi 1.7 emits aligned vector instructions for them, so the host
 #: must align the arrays to the vector size (64 and 16 bytes; a plane row to 128).
 quads_2d = ti.types.ndarray(dtype=ti.types.vector(4, ti.u32), ndim=2)
+#: The textured samples' texel colours ``[3, H, W]`` float32 viewed as ``[3, H, W / LANES]``
+#: lane vectors (aligned like the visibility buffer).
+texg_3d = ti.types.ndarray(dtype=ti.types.vector(LANES, ti.f32), ndim=3)
 
 
 @ti.func
@@ -446,7 +494,7 @@ def func_pack_lanes(r, g, b):
 @ti.func
 def func_shade_group(keys, y, x0, tri_plane: ti.template(), tri_flag: ti.template(), eye,
                      sun_dir, sun_intensity, ambient, fog_start, fog_scale, fog_color, ray0,
-                     ray_dx, ray_dy, sky_zenith, sky_horizon):
+                     ray_dx, ray_dy, sky_zenith, sky_horizon, tex_groups: ti.template()):
     """The 24-bit RGB integers of the ``LANES`` pixels from (x0, y) on, whose keys are
     ``keys``: each distinct class among them (the sky, or one slot) is shaded once for all
     lanes and kept where the lane has that class."""
@@ -470,7 +518,7 @@ def func_shade_group(keys, y, x0, tri_plane: ti.template(), tri_flag: ti.templat
             c = ti.cast(k0 & SLOT_MASK, ti.i32)
             r, g, b = func_surface_lanes(tri_plane, c, tri_flag[c], px, py, eye, sun_dir,
                                          sun_intensity, ambient, fog_start, fog_scale,
-                                         fog_color)
+                                         fog_color, tex_groups, y, x0 // LANES)
     else:
         cls = ti.Vector([func_class(keys[j]) for j in ti.static(range(LANES))], dt=ti.i32)
         rem = (1 << LANES) - 1  # lanes still to shade
@@ -491,7 +539,7 @@ def func_shade_group(keys, y, x0, tri_plane: ti.template(), tri_flag: ti.templat
             else:
                 cr, cg, cb = func_surface_lanes(tri_plane, c, tri_flag[c], px, py, eye, sun_dir,
                                                 sun_intensity, ambient, fog_start, fog_scale,
-                                                fog_color)
+                                                fog_color, tex_groups, y, x0 // LANES)
             mine = cls == c
             r = ti.select(mine, cr, r)
             g = ti.select(mine, cg, g)
@@ -501,7 +549,8 @@ def func_shade_group(keys, y, x0, tri_plane: ti.template(), tri_flag: ti.templat
 
 @ti.kernel
 def kernel_shade_lanes(packed: keys_2d, tri_plane: plane_1d, tri_flag: i32_1d,
-                       params: f32_1d, n_threads: ti.i32, image: quads_2d):
+                       params: f32_1d, n_threads: ti.i32, image: quads_2d,
+                       tex_groups: texg_3d):
     """:func:`kernel_shade` without supersampling for widths divisible by 16, ``LANES``
     pixels at a time with lane vectors (SIMD on the CPU:
     :func:`tcoaster.runtime.lane_vectors`); ``packed`` and ``image`` are viewed as vectors
@@ -515,23 +564,25 @@ def kernel_shade_lanes(packed: keys_2d, tri_plane: plane_1d, tri_flag: i32_1d,
     for it in range(n_iter):
         y = func_split_item(it, n_iter, n_threads)
         if y < image.shape[0]:
-            func_shade_row_lanes(y, packed, tri_plane, tri_flag, params, image)
+            func_shade_row_lanes(y, packed, tri_plane, tri_flag, params, image, tex_groups)
 
 
 @ti.func
 def func_shade_row_lanes(y, packed: ti.template(), tri_plane: ti.template(),
-                         tri_flag: ti.template(), params: ti.template(), image: ti.template()):
+                         tri_flag: ti.template(), params: ti.template(), image: ti.template(),
+                         tex_groups: ti.template()):
     """:func:`kernel_shade_lanes` for image row ``y``."""
     eye, sun_dir, sun_intensity, ambient, fog_start, fog_scale, fog_color, ray0, ray_dx, \
         ray_dy, sky_zenith, sky_horizon = func_params(params)
     for q in range(image.shape[1] // 3):
         px0 = func_shade_group(packed[y, 2 * q], y, 2 * q * LANES, tri_plane, tri_flag, eye,
                                sun_dir, sun_intensity, ambient, fog_start, fog_scale,
-                               fog_color, ray0, ray_dx, ray_dy, sky_zenith, sky_horizon)
+                               fog_color, ray0, ray_dx, ray_dy, sky_zenith, sky_horizon,
+                               tex_groups)
         px1 = func_shade_group(packed[y, 2 * q + 1], y, (2 * q + 1) * LANES, tri_plane,
                                tri_flag, eye, sun_dir, sun_intensity, ambient, fog_start,
                                fog_scale, fog_color, ray0, ray_dx, ray_dy, sky_zenith,
-                               sky_horizon)
+                               sky_horizon, tex_groups)
         empty = ti.Vector([func_empty() for _ in ti.static(range(LANES))], dt=ti.i64)
         packed[y, 2 * q] = empty
         packed[y, 2 * q + 1] = empty

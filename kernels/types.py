@@ -3,6 +3,7 @@ import taichi as ti
 
 f32_1d = ti.types.ndarray(dtype=ti.f32, ndim=1)
 f32_2d = ti.types.ndarray(dtype=ti.f32, ndim=2)
+f32_3d = ti.types.ndarray(dtype=ti.f32, ndim=3)
 f64_1d = ti.types.ndarray(dtype=ti.f64, ndim=1)
 f64_2d = ti.types.ndarray(dtype=ti.f64, ndim=2)
 f64_3d = ti.types.ndarray(dtype=ti.f64, ndim=3)

@@ -169,6 +169,60 @@ class CarModel:
         return float(self.vertices[:, 2].max())
 
 
+#: Texture filters of ``[world] filter`` (:mod:`tcoaster.kernels.texture`).
+WORLD_FILTERS = ("nearest", "bilinear", "trilinear", "bilinear_mipmap")
+#: The world's texture keys (``[world]``) and their default bundled textures.
+WORLD_TEXTURES = {"ground_texture": "grass", "sky_texture": "sky", "sky_top_texture": "sky_top"}
+
+
+@dataclass(frozen=True)
+class WorldStyle:
+    """The textured world of ``[world]`` (docs/styles.md): texture files (None: ``"none"``,
+    the flat ground colour or the sky gradient), the ground texture's repeat length
+    ``ground_tile`` (m), the skybox's ``sky_margin`` (m above the track's top) and the
+    texture ``filter``; ``file`` is the style file that named them (for error messages)."""
+
+    ground_texture: str | None = None
+    sky_texture: str | None = None
+    sky_top_texture: str | None = None
+    ground_tile: float = 10.0
+    sky_margin: float = 30.0
+    filter: str = "trilinear"
+    file: str = ""
+
+
+def _world(ck: "_Checker", d: Any, base_dir: Path) -> WorldStyle:
+    from .textures import BUNDLED, bundled_texture
+
+    keys = set(WORLD_TEXTURES) | {"ground_tile", "sky_margin", "filter"}
+    ck.keys(d, "world", keys)
+    paths = {}
+    for key, default in WORLD_TEXTURES.items():
+        v = d.get(key, default)
+        name = f"world.{key}"
+        if not isinstance(v, str) or not v:
+            raise ck.fail(name, "a bundled texture name, a .png file or 'none'", v)
+        if v == "none":
+            paths[key] = None
+            continue
+        bundled = bundled_texture(v)
+        if bundled is not None:
+            paths[key] = str(bundled)
+            continue
+        p = Path(v) if Path(v).is_absolute() else base_dir / v
+        if not v.lower().endswith(".png") or not p.is_file():
+            raise ck.fail(name, f"a bundled texture ({', '.join(BUNDLED)}), an existing .png "
+                          "file or 'none'", repr(v))
+        paths[key] = str(p)
+    flt = d.get("filter", "trilinear")
+    if flt not in WORLD_FILTERS:
+        raise ck.fail("world.filter", "one of " + ", ".join(WORLD_FILTERS), repr(flt))
+    return WorldStyle(paths["ground_texture"], paths["sky_texture"], paths["sky_top_texture"],
+                      ck.number(d.get("ground_tile", 10.0), "world.ground_tile", positive=True),
+                      ck.number(d.get("sky_margin", 30.0), "world.sky_margin",
+                                non_negative=True), flt, ck.file)
+
+
 @dataclass(frozen=True, eq=False)
 class Style:
     """A validated coaster style. See ``docs/styles.md`` for the file format."""
@@ -186,6 +240,7 @@ class Style:
     lod: tuple[LodLevel, ...]
     support: SupportStyle
     car: CarModel
+    world: WorldStyle = WorldStyle()
 
     @property
     def n_levels(self) -> int:
@@ -456,7 +511,7 @@ def parse_style(data: dict, file: str, base_dir: Path | None = None) -> Style:
     """Validate a decoded style table (``tomllib`` output) from ``file``; see :func:`load_style`."""
     ck = _Checker(file)
     top = {"name", "description", "backface_culling", "lod_distance", "train_side", "colors",
-           "rails", "sleepers", "geometry", "lod", "support", "car"}
+           "rails", "sleepers", "geometry", "lod", "support", "car", "world"}
     ck.keys(data, "", top, {"rails", "lod", "geometry"})
     name = ck.string(data.get("name", Path(file).stem), "name")
     desc = data.get("description", "")
@@ -520,8 +575,9 @@ def parse_style(data: dict, file: str, base_dir: Path | None = None) -> Style:
     support = SupportStyle(ck.number(sup.get("radius", 0.3), "support.radius", positive=True),
                            ck.number(sup.get("extra_height", 0.0), "support.extra_height"))
     car = _car(ck, data.get("car", {}), base_dir or Path(file).parent, colors["car"])
+    world = _world(ck, data.get("world", {}), base_dir or Path(file).parent)
     return Style(name, file, desc, culling, lod_distance, side, colors, rails, sleepers,
-                 geometries, levels, support, car)
+                 geometries, levels, support, car, world)
 
 
 def load_style(path: str | os.PathLike) -> Style:

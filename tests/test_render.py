@@ -319,6 +319,10 @@ def test_cli_render(tmp_path, capsys):
     (["--fps", "0"], "--fps"),
     (["--dump-cameras", "/nonexistent/dir/c.json"], "--dump-cameras"),
     (["--camera", "free", "--yaw", "10"], "--eye"),
+    (["--start", "500"], "--start: 500 s is past the ride's end (completed at 75.8"),
+    (["--start", "20", "--end", "10"], "--end: expected a time after --start (20 s)"),
+    (["--start", "-1"], "--start"),
+    (["--end", "5", "--duration", "2"], "--end"),
 ])
 def test_cli_errors(tmp_path, argv, text):
     with pytest.raises(OptionError) as err:
@@ -348,3 +352,52 @@ def test_parse_size():
     for bad in ("1280", "ax7", "-5x5", "1x2x3"):
         with pytest.raises(OptionError):
             parse_size(bad)
+
+
+# -- stills --------------------------------------------------------------------------------------
+def test_render_stills_equal_the_rendered_frames(tmp_path):
+    """A still at t is pixel for pixel the PNG-sequence frame at that time (same options,
+    HUD and train included), whatever order the times come in."""
+    from tcoaster.render import render_stills
+
+    render_ride("default", str(tmp_path / "f_%03d.png"), frames=31, fps=10.0, **SMALL)
+    stills = render_stills("default", [3.0, 0.0, 1.7], size=(W, H), hud=True)
+    assert [s.shape for s in stills] == [(H, W, 3)] * 3
+    for still, f in zip(stills, (30, 0, 17)):
+        assert still.dtype == np.uint8
+        np.testing.assert_array_equal(still, _read(tmp_path / f"f_{f:03d}.png"))
+    assert not np.array_equal(stills[0], stills[1])      # the train has moved
+    with pytest.raises(OptionError, match="ride times"):
+        render_stills("default", [-1.0], size=(W, H))
+    with pytest.raises(OptionError, match="unknown option"):
+        render_stills("default", [1.0], size=(W, H), fps=3)
+
+
+def test_render_window_starts_at_start(tmp_path):
+    """--start/--end: only the window's frames are drawn, at ride times start + f / fps,
+    each the same image as a still at that time (the simulator ran from the station)."""
+    from tcoaster.render import render_stills
+
+    dump = tmp_path / "cams.json"
+    assert _run(["render", "default", "-o", str(tmp_path / "w_%02d.png"), "--size",
+                 f"{W}x{H}", "--fps", "10", "--start", "33", "--end", "33.5", "-q",
+                 "--dump-cameras", str(dump)]) == 0
+    assert sorted(p.name for p in tmp_path.glob("w_*.png")) == [f"w_{i:02d}.png"
+                                                               for i in range(5)]
+    entries = json.loads(dump.read_text())
+    assert [e["t"] for e in entries] == pytest.approx([33.0, 33.1, 33.2, 33.3, 33.4])
+    still = render_stills("default", [33.0 + 4 / 10], size=(W, H), hud=True)[0]
+    np.testing.assert_array_equal(still, _read(tmp_path / "w_04.png"))
+
+
+def test_first_drop_time():
+    """The crest of the first drop: the front's highest point before the biggest descent
+    (the default track's lift tops out at y = 32 m about 31 s into the ride), not a
+    constant."""
+    from tcoaster.render.ride import drop_crest_time, first_drop_time
+
+    t = np.linspace(0.0, 10.0, 1001)
+    y = np.interp(t, [0, 2, 3, 4, 6, 7, 10], [0, 5, 1, 1, 20, 0, 0])   # a bump, then the drop
+    assert drop_crest_time(t, y) == pytest.approx(6.0)
+    assert drop_crest_time(t, np.zeros_like(t)) == 0.0
+    assert 30.0 < first_drop_time("default") < 32.0

@@ -7,12 +7,17 @@ from typing import Callable
 from .. import __version__
 from .common import EXIT_OK, init_runtime, load_track
 
+#: The demo video starts this many seconds (ride time) before the first drop's crest.
+DROP_LEAD_S = 3.0
+
 
 def cmd_demo(args) -> int:
     """``tcoaster demo``: the main job on the bundled default track.
 
     Prints the track's info and the default train's ride, then sweeps 1,000 train variants
-    (car mass x rolling resistance) and writes their table and heatmap into ``--out``.
+    (car mass x rolling resistance) and writes their table and heatmap into ``--out``, and
+    renders an on-ride video of the first drop (from :data:`DROP_LEAD_S` before its crest,
+    :func:`tcoaster.render.ride.first_drop_time`).
     """
     from pathlib import Path
 
@@ -51,12 +56,14 @@ def cmd_demo(args) -> int:
         print(f"ride time of completed rides {rt.min():.1f} .. {rt.max():.1f} s")
     print(f"wrote {csv_path} and {plot_path}")
     if args.video_seconds > 0:
-        from ..render.ride import render_ride
+        from ..render.ride import first_drop_time, render_ride
 
         video = out / "ride.mp4"
-        print(f"\n== on-ride video: {args.video_seconds:g} s at 1280x720, 30 fps")
+        start = max(0.0, first_drop_time(track) - DROP_LEAD_S)
+        print(f"\n== on-ride video of the first drop: {args.video_seconds:g} s from ride time "
+              f"{start:.1f} s at 1280x720, 30 fps")
         made = render_ride(track, str(video), camera="onride", duration=args.video_seconds,
-                           progress=True, quiet=True)
+                           start=start, progress=True, quiet=True)
         print(f"wrote {video} ({made['frames']} frames, {made['encoder']}, "
               f"{made['render_fps']:.1f} frames/s)")
     return EXIT_OK
@@ -68,7 +75,7 @@ def register(sub, add_arch: Callable[[argparse.ArgumentParser], None]) -> None:
                        description="Prints the default track's info and its ride with the "
                                    "default train, sweeps 1,000 variants of car mass x rolling "
                                    "resistance into OUT/sweep.csv and a heatmap, and renders a "
-                                   "20 s on-ride video OUT/ride.mp4.")
+                                   "20 s on-ride video of the first drop, OUT/ride.mp4.")
     p.add_argument("--track", default=None, help="another TRACK instead of the default")
     p.add_argument("--out", default="tcoaster-demo",
                    help="folder for the sweep table, heatmap and video (default ./tcoaster-demo)")

@@ -134,7 +134,7 @@ def cmd_render(args) -> int:
         ssaa=args.ssaa, hud=not args.no_hud, world=not args.no_world, train=not args.no_train,
         dump_cameras=args.dump_cameras, cars=args.cars, car_mass=args.car_mass,
         rolling=args.rolling, drag=args.drag, initial_speed=args.initial_speed,
-        progress=not args.quiet, quiet=args.quiet)
+        progress=not args.quiet, quiet=args.quiet, start=args.start, end=args.end)
     if not args.quiet:
         print(f"wrote {info['output']}: {info['frames']} frames {info['width']}x{info['height']} "
               f"at {info['fps']:g} fps ({info['encoder']}; camera {info['camera']}, style "
@@ -186,8 +186,13 @@ def register(sub, add_arch: Callable[[argparse.ArgumentParser], None]) -> None:
     p.add_argument("--fps", type=float, default=30.0, help="frames per second (default 30)")
     length = p.add_mutually_exclusive_group()
     length.add_argument("--duration", type=float, default=None, metavar="S",
-                        help="seconds (default: the whole ride)")
+                        help="seconds from --start (default: the rest of the ride)")
     length.add_argument("--frames", type=int, default=None, metavar="N", help="frame count")
+    p.add_argument("--start", type=float, default=None, metavar="S",
+                   help="ride time (s) of the first frame (default 0); the simulator still "
+                        "runs from the station")
+    p.add_argument("--end", type=float, default=None, metavar="S",
+                   help="ride time (s) where the video ends (instead of --duration/--frames)")
     p.add_argument("--style", default=None, help="style name or .toml (default: the track's)")
     p.add_argument("--lod", default="auto", metavar="auto|N",
                    help="auto (by distance, default) or a fixed level")

@@ -172,6 +172,14 @@ class Rasterizer:
         self._outcode = ti.ndarray(ti.i32, shape=(self._vertex_cap,))
         self._grow_slots(1024)
         self._grow_bins(4096)
+        #: Stand-in ``uvs`` and textures for frames without textures, the texture pass's
+        #: buffers and their stand-ins (made on first use).
+        self._no_textures = None
+        self._tex_rgb = None
+        self._tex_dummy = None
+        #: CPU lane path: run a textured frame's texture pass inside the fused big-triangle
+        #: and shading launch (True) or as its own kernel between them (False).
+        self.fuse_texture_pass = True
         #: Slots (2 per input triangle) and tile-bin entries of the last frame.
         self.last_stats: dict[str, int] = {}
 
@@ -213,7 +221,8 @@ class Rasterizer:
                sun_dir: Sequence[float] = (0.4, 1.0, 0.3), sun_intensity: float = 0.7,
                ambient: float = 0.3, fog: tuple[float, float, Color] | None = None,
                background: Color | tuple[Color, Color] = (0.0, 0.0, 0.0),
-               cull_backfaces: bool = True, out: np.ndarray | None = None) -> np.ndarray:
+               cull_backfaces: bool = True, out: np.ndarray | None = None, uvs=None,
+               textures=None) -> np.ndarray:
         """Draw one frame and return it as ``uint8 [height, width, 3]`` RGB.
 
         The steps: check and convert the inputs, grow the buffers, pack the frame's shading
@@ -250,8 +259,17 @@ class Rasterizer:
             Skip triangles that are clockwise on screen.
         out : ndarray[height, width, 3] uint8, optional
             Image to write into (C-contiguous); a new one otherwise.
+        uvs : ndarray[N, 3], optional
+            Per vertex ``(u, v, texture)``: a triangle whose first vertex has ``texture >= 0``
+            is textured by that index of ``textures`` at the perspective-correct ``(u, v)``
+            (:mod:`tcoaster.render.texture`) and lit flat by its first vertex's normal and
+            colour (``colour x light x texel``; a zero normal: ``colour x texel``, unlit and
+            without fog); ``texture < 0`` keeps the triangle's ordinary shading.
+        textures : TextureSet, optional
+            The textures ``uvs`` index (required with ``uvs``).
         """
         mesh = _mesh_arrays(vertices, normals, colors, indices)
+        uv_arr, tex_arrays = self._texture_arrays(uvs, textures, mesh[0].shape[0])
         view, view_proj, eye = _camera_matrices(view, proj)
         lights = _light_terms(sun_dir, fog, background)
         out = self._output_image(out)
@@ -259,13 +277,36 @@ class Rasterizer:
         self._grow_slots(n_slots)
         self._grow_vertices(mesh[0].shape[0])
         n_threads = runtime.cpu_threads()
-        values = (("eye", eye), ("sun_intensity", sun_intensity), ("ambient", ambient), *lights)
+        values = (("eye", eye), ("sun_intensity", sun_intensity), ("ambient", ambient), *lights,
+                  ("textured", 1.0 if uvs is not None else 0.0))
         params = self._shade_params(view_proj, view, values)
-        n_bins = self._front_pass(mesh, view_proj.astype(np.float32), params, cull_backfaces,
-                                  n_threads)
-        self._back_pass(out, params, n_threads)
+        n_bins = self._front_pass(mesh, uv_arr, view_proj.astype(np.float32), params,
+                                  cull_backfaces, n_threads)
+        self._back_pass(out, params, n_threads, tex_arrays, uvs is not None)
         self.last_stats = {"slots": n_slots, "bins": int(n_bins)}
         return out
+
+    def _texture_arrays(self, uvs, textures, n_vertices: int):
+        """The kernels' ``uvs`` and ``(texels, tex_info)`` arguments: the checked ``uvs``
+        (float32 ``[N, 3]``, texture indices below ``len(textures)``) and the set's arrays,
+        or stand-ins that the kernels do not read when ``uvs`` is None."""
+        if uvs is None:
+            if self._no_textures is None:
+                from .texture import TextureSet
+
+                ti = self._ti
+                self._no_textures = (ti.Vector.ndarray(3, ti.f32, shape=(1,)),
+                                     TextureSet([]).device_arrays())
+            return self._no_textures
+        if textures is None or not len(textures):
+            raise OptionError("uvs: expected textures= with the textures they index")
+        uv = np.ascontiguousarray(np.asarray(uvs), dtype=np.float32)
+        if uv.shape != (n_vertices, 3):
+            raise OptionError(f"uvs: expected shape ({n_vertices}, 3), found {uv.shape}")
+        if n_vertices and float(uv[:, 2].max()) >= len(textures):
+            raise OptionError(f"uvs: texture index {int(uv[:, 2].max())} beyond the "
+                              f"{len(textures)} textures")
+        return uv, textures.device_arrays()
 
     def _output_image(self, out: np.ndarray | None) -> np.ndarray:
         """``out`` checked (C-contiguous ``uint8 [height, width, 3]``), or a new image."""
@@ -302,7 +343,7 @@ class Rasterizer:
             params[at:at + n] = value
         return params
 
-    def _front_pass(self, mesh: tuple, view_proj32: np.ndarray, params: np.ndarray,
+    def _front_pass(self, mesh: tuple, uvs, view_proj32: np.ndarray, params: np.ndarray,
                     cull_backfaces: bool, n_threads: int) -> int:
         """Transform, clip and rasterize ``mesh`` into the visibility buffer, and set up the
         drawn slots' attribute planes; the atomic design leaves its big triangles listed for
@@ -318,7 +359,7 @@ class Rasterizer:
         if self.design != "tiled":
             self._front.kernel_clip_raster(*clip_args, self.big_pixels, self._packed,
                                            self._big_list, self._big_count, vertices, normals,
-                                           colors, view_proj32, params, self._tri_plane)
+                                           colors, uvs, view_proj32, params, self._tri_plane)
             return 0
         kc.kernel_transform(vertices, view_proj32, n_vertices, sw, sh,
                             self._clip_pos, self._screen_pos, self._outcode)
@@ -333,27 +374,55 @@ class Rasterizer:
         kr.kernel_raster_tiles(self._tri_screen, self._tri_bbox, self._bins,
                                self._tile_offset, self._tile_count, self.tile_size,
                                n_threads, self._packed)
-        self._shade.kernel_planes(*mesh, self._tri_screen, self._tri_bary, self._tri_flag,
-                                  self._tri_bbox, n_slots, params, self._tri_plane)
+        self._shade.kernel_planes(vertices, normals, colors, uvs, indices, self._tri_screen,
+                                  self._tri_bary, self._tri_flag, self._tri_bbox, n_slots,
+                                  params, self._tri_plane)
         return n_bins
 
-    def _back_pass(self, out: np.ndarray, params: np.ndarray, n_threads: int) -> None:
+    def _tex_buffers(self, textured: bool):
+        """``(tex_rgb, tex_groups)``: the texture pass's ``[3, H, W]`` float32 sample buffer
+        and its lane-vector view (:data:`tcoaster.kernels.shade.texg_3d`; aligned NumPy memory
+        on the CPU lane path), made on the first textured frame; small stand-ins before."""
+        if not textured:
+            if self._tex_dummy is None:
+                ti, lanes = self._ti, self._shade.LANES
+                self._tex_dummy = (ti.ndarray(ti.f32, shape=(3, 1, 1)),
+                                   ti.Vector.ndarray(lanes, ti.f32, shape=(3, 1, 1)))
+            return self._tex_dummy
+        if self._tex_rgb is None:
+            ti, lanes = self._ti, self._shade.LANES
+            sw, sh = self.width * self.ssaa, self.height * self.ssaa
+            if self._packed_groups is not None:
+                rgb = _aligned_empty((3, sh, sw), np.float32)
+                self._tex_rgb = (rgb, rgb.reshape(3, sh, sw // lanes, lanes))
+            else:
+                self._tex_rgb = (ti.ndarray(ti.f32, shape=(3, sh, sw)),
+                                 self._tex_buffers(False)[1])
+        return self._tex_rgb
+
+    def _back_pass(self, out: np.ndarray, params: np.ndarray, n_threads: int,
+                   tex_arrays, textured: bool) -> None:
         """Rasterize the atomic design's big triangles by tiles, then shade the visibility
         buffer into ``out`` (and reset it): in one lane-vector launch where the buffers and
-        ``out`` are aligned, else with the separate kernels (lanes, words or pixels)."""
+        ``out`` are aligned, else with the separate kernels (lanes, words or pixels); a
+        ``textured`` frame runs the texture pass (:mod:`tcoaster.kernels.texture`) between.
+        ``tex_arrays`` is ``(texels, tex_info)``."""
         kr = self._raster
+        tex_rgb, tex_groups = self._tex_buffers(textured)
         aligned = (self._packed_groups is not None and sys.byteorder == "little"
                    and out.ctypes.data % 16 == 0)
         quads = None
         if aligned:  # the image as [H, 3 W / 16] vectors of 4 words (kernels.shade.quads_2d)
             quads = out.reshape(self.height, 3 * self.width).view(np.uint32).reshape(
                 self.height, 3 * self.width // 16, 4)
-        if self.design != "tiled" and aligned and self.tile_size % kr.LANES == 0:
+        if self.design != "tiled" and aligned and self.tile_size % kr.LANES == 0 \
+                and (self.fuse_texture_pass or not textured):
             with runtime.lane_vectors():  # big triangles and shading in one launch
                 self._front.kernel_big_shade_lanes(
                     self._tri_screen, self._tri_bbox, self._big_list, self._big_count,
                     self.tile_size, n_threads, self._packed, self._packed_groups,
-                    self._tri_plane, self._tri_flag, params, quads)
+                    self._tri_plane, self._tri_flag, params, quads, *tex_arrays, tex_rgb,
+                    tex_groups)
             return
         if self.design != "tiled":
             if self._packed_groups is not None and self.tile_size % kr.LANES == 0:
@@ -365,17 +434,23 @@ class Rasterizer:
                 kr.kernel_raster_big(self._tri_screen, self._tri_bbox, self._big_list,
                                      self._big_count, self.tile_size, n_threads, self._packed,
                                      self._no_groups, False)
+        if textured:
+            from ..kernels import texture as ktex
+
+            ktex.kernel_texture(self._packed, self._tri_plane, self._tri_flag, n_threads,
+                                *tex_arrays, tex_rgb)
         if aligned:
             with runtime.lane_vectors():
                 self._shade.kernel_shade_lanes(self._packed_groups, self._tri_plane,
-                                               self._tri_flag, params, n_threads, quads)
+                                               self._tri_flag, params, n_threads, quads,
+                                               tex_groups)
         elif self.width % 4 == 0 and sys.byteorder == "little" and out.ctypes.data % 4 == 0:
             words = out.reshape(self.height, 3 * self.width).view(np.uint32)
             self._shade.kernel_shade_words(self._packed, self._tri_plane, self._tri_flag,
-                                           self.ssaa, params, n_threads, words)
+                                           self.ssaa, params, n_threads, words, tex_rgb)
         else:
             self._shade.kernel_shade(self._packed, self._tri_plane, self._tri_flag, self.ssaa,
-                                     params, n_threads, out)
+                                     params, n_threads, out, tex_rgb)
 
 
 def _mesh_arrays(vertices, normals, colors, indices) -> tuple[np.ndarray, ...]:
@@ -478,8 +553,8 @@ def _as_f32(a, name: str) -> np.ndarray:
 
 def kernels_compiled() -> int:
     """How many kernel instances the rasterizer has compiled so far (for recompile tests)."""
-    from ..kernels import clip, front, raster, shade
+    from ..kernels import clip, front, raster, shade, texture
 
     return sum(len(getattr(m, name)._primal.compiled_kernels)
-               for m in (clip, raster, shade, front) for name in dir(m)
+               for m in (clip, raster, shade, front, texture) for name in dir(m)
                if name.startswith("kernel_"))

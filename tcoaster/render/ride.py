@@ -137,7 +137,8 @@ class RideOptions:
 
     ``camera`` is one of :data:`CAMERAS` or ``"path"`` (then ``keyframes`` holds the parsed
     camera path); ``frames`` is 1 for a single ``.png`` given neither ``frames`` nor
-    ``duration``; ``lod`` is ``"auto"`` or a level. The other fields are the arguments as
+    ``duration`` nor ``end``; ``lod`` is ``"auto"`` or a level; ``start`` (s, 0 when not
+    given) and ``end`` (s or None) the ride-time window. The other fields are the arguments as
     given (``out`` as passed, ``fps``, ``duration`` and ``frames`` unconverted)."""
 
     out: str | os.PathLike
@@ -152,6 +153,8 @@ class RideOptions:
     zoom: float
     ssaa: int
     lod: str | int
+    start: float = 0.0
+    end: float | None = None
 
 
 @dataclass(frozen=True)
@@ -201,7 +204,8 @@ def render_ride(track, out: str, *, camera: str = "onride", eye=None, yaw: float
                 dump_cameras: str | None = None, cars: int = 5, car_mass: float = 600.0,
                 rolling: float | None = None, drag: float | None = None,
                 initial_speed: float | None = None, design: str = "atomic",
-                progress: bool = True, quiet: bool = False) -> dict:
+                progress: bool = True, quiet: bool = False, start: float | None = None,
+                end: float | None = None) -> dict:
     """Render a ride of ``track`` to ``out`` (``.mp4``, a ``%05d.png`` pattern, or ``.png``).
 
     The steps: check the options (:func:`_check_ride_options`), load the track and its style,
@@ -225,8 +229,14 @@ def render_ride(track, out: str, *, camera: str = "onride", eye=None, yaw: float
         A keyframe JSON file or parsed keyframes (:func:`cameras.parse_camera_path`).
     size : (int, int) or "WxH"
     fps : float
-    duration, frames : the video's length (seconds or frames; at most one). Neither: the
-        whole ride until the simulator's end state (one frame for a single ``.png``).
+    duration, frames : the video's length (seconds or frames from ``start``; at most one,
+        and not with ``end``). None of the three: the rest of the ride until the simulator's
+        end state (one frame for a single ``.png``).
+    start, end : float, optional
+        The window of ride time (s) to render: the simulator still runs from the station,
+        the first frame is at ``start`` (default 0) and the last before ``end``
+        (``round((end - start) * fps)`` frames); only the window's frames are drawn.
+        ``start`` past the ride's end state, or ``end <= start``, is an OptionError.
     style : str or Style, optional
         Style name or file (default: the track's).
     lod : "auto" or int
@@ -251,29 +261,14 @@ def render_ride(track, out: str, *, camera: str = "onride", eye=None, yaw: float
         (wall time of the frame loop incl. encoding), ``render_fps``, ``triangles``
         (median drawn per frame), ``ride_time_s``, ``end_state``.
     """
-    from .. import runtime
-    from ..geometry.table import build_table
-    from .mesh import build_track_mesh
-
     opts = _check_ride_options(out, camera=camera, camera_path=camera_path, size=size, fps=fps,
                                duration=duration, frames=frames, zoom=zoom, ssaa=ssaa,
-                               cars=cars, lod=lod, dump_cameras=dump_cameras)
-    trk = _load_track(track)
-    sty = _style(style, trk)
-    if opts.lod != "auto" and not 0 <= int(opts.lod) < sty.n_levels:
-        raise OptionError(f"--lod: expected auto or a level in 0..{sty.n_levels - 1} for "
-                          f"style {sty.name}, found {opts.lod}")
-    runtime.ensure_init()
-
-    table = build_table(trk, ds=0.05)
-    mesh = build_track_mesh(table, sty)
-    path = TrackPath(table)
+                               cars=cars, lod=lod, dump_cameras=dump_cameras,
+                               start=start, end=end)
     physics = RidePhysics(cars, car_mass, rolling, drag, initial_speed)
-    timing = _time_ride(table, path, sty, physics, opts)
-    n_cars = int(cars)
-    scene = RideScene(mesh, path, world=world, n_cars=n_cars if train else 0)
-    rig = _camera_rig(scene, sty, opts, eye=eye, yaw=yaw, pitch=pitch)
-    frame_cams = _frame_cameras(rig, path, timing, n_cars, sty.car.length)
+    scene, rig, timing, frame_cams = _prepare_ride(track, style, opts, physics, world=world,
+                                                   train=train, eye=eye, yaw=yaw, pitch=pitch)
+    sty = scene.style
     written = _render_frames(scene, frame_cams, timing, opts, hud=hud, design=design,
                              progress=progress, quiet=quiet)
     if dump_cameras:
@@ -289,7 +284,8 @@ def render_ride(track, out: str, *, camera: str = "onride", eye=None, yaw: float
 
 def _check_ride_options(out, *, camera: str, camera_path, size, fps: float,
                         duration: float | None, frames: int | None, zoom: float, ssaa: int,
-                        cars: int, lod, dump_cameras: str | None) -> RideOptions:
+                        cars: int, lod, dump_cameras: str | None, start: float | None = None,
+                        end: float | None = None) -> RideOptions:
     """Check the options of :func:`render_ride` that need no track (OptionError otherwise)
     and load the camera path; the arguments are :func:`render_ride`'s."""
     from .video import output_kind
@@ -311,6 +307,18 @@ def _check_ride_options(out, *, camera: str, camera_path, size, fps: float,
     _check_number(zoom, "zoom", positive=True)
     if duration is not None and frames is not None:
         raise OptionError("--duration and --frames: expected at most one of them")
+    _check_number(start, "start")
+    _check_number(end, "end")
+    start = 0.0 if start is None else float(start)
+    if start < 0.0:
+        raise OptionError(f"--start: expected a ride time >= 0 s, found {start:g}")
+    if end is not None:
+        if duration is not None or frames is not None:
+            raise OptionError("--end: expected either --end or --duration/--frames, not both")
+        if float(end) <= start:
+            raise OptionError(f"--end: expected a time after --start ({start:g} s), found "
+                              f"{float(end):g}")
+        end = float(end)
     if ssaa not in (1, 2):
         raise OptionError(f"--ssaa: expected 1 or 2, found {ssaa!r}")
     _check_number(cars, "cars", positive=True, integer=True)
@@ -319,10 +327,11 @@ def _check_ride_options(out, *, camera: str, camera_path, size, fps: float,
             lod = int(lod)
         except ValueError:
             raise OptionError(f"--lod: expected auto, 0, 1 or 2, found {lod!r}") from None
-    if kind == "png" and frames is None and duration is None:
+    if kind == "png" and frames is None and duration is None and end is None:
         frames = 1
-    if kind == "png" and (frames or 0) > 1 or kind == "png" and duration is not None \
-            and round(duration * fps) > 1:
+    window = duration if end is None else end - start
+    if kind == "png" and (frames or 0) > 1 or kind == "png" and window is not None \
+            and round(window * fps) > 1:
         raise OptionError(f"{out}: a single .png holds one frame (use --frames 1, or a "
                           "pattern like frames/%05d.png)")
     if dump_cameras:
@@ -330,16 +339,21 @@ def _check_ride_options(out, *, camera: str, camera_path, size, fps: float,
         if not os.path.isdir(d):
             raise OptionError(f"--dump-cameras: the directory {d} does not exist")
     return RideOptions(out, kind, width, height, camera, keyframes, fps, duration, frames,
-                       zoom, ssaa, lod)
+                       zoom, ssaa, lod, start, end)
 
 
 def _time_ride(table, path: TrackPath, style, physics: RidePhysics,
-               opts: RideOptions) -> RideTiming:
+               opts: RideOptions, times=None) -> RideTiming:
     """Simulate the ride of the style's train on ``table`` and time every frame.
 
-    The simulation runs ``frames / fps + 1`` or ``duration + 1`` seconds, or 600 s when
-    neither is given; then the video has ``frames`` frames, ``round(duration * fps)`` (at
-    least 1), or one per ``1 / fps`` of the simulator's ride time, the first at t = 0.
+    The simulation runs from the station to ``start + frames / fps + 1``, ``start + duration
+    + 1`` or ``end + 1`` seconds, or 600 s when none is given; then the video has ``frames``
+    frames, ``round(duration * fps)`` or ``round((end - start) * fps)`` (at least 1), or one
+    per ``1 / fps`` of the simulator's ride time from ``start`` on; the first is at ``t =
+    start``. A ``start`` past the ride time of a ride that reached its end state is an
+    OptionError.
+    ``times`` (s), when given, are the frame times instead (the simulation then runs
+    ``max(times) + 1`` seconds).
     """
     from ..physics.simulation import SimParams, Train
 
@@ -348,19 +362,36 @@ def _time_ride(table, path: TrackPath, style, physics: RidePhysics,
                           CAR_GAP)
     phys = {k: float(v) for k, v in (("rolling", physics.rolling), ("drag", physics.drag),
                                      ("initial_speed", physics.initial_speed)) if v is not None}
+    start, end = opts.start, opts.end
     sim_duration = 600.0
-    if frames is not None:
-        sim_duration = frames / fps + 1.0
+    if times is not None:
+        sim_duration = float(np.max(times)) + 1.0 if len(times) else 1.0
+    elif frames is not None:
+        sim_duration = start + frames / fps + 1.0
     elif duration is not None:
-        sim_duration = duration + 1.0
+        sim_duration = start + duration + 1.0
+    elif end is not None:
+        sim_duration = end + 1.0
+    else:
+        sim_duration = max(sim_duration, start + 1.0)
     rows, summary = simulate_ride(table, train, SimParams(duration=sim_duration, **phys))
+    if times is not None:
+        return ride_timing(rows, summary, np.asarray(times, dtype=np.float64), path.length,
+                           path.closed)
+    ride_time = float(summary["ride_time_s"])
+    if start > 0.0 and start > ride_time and summary["end_state"] != "timeout":
+        raise OptionError(f"--start: {start:g} s is past the ride's end ({summary['end_state']}"
+                          f" at {ride_time:g} s)")
     if frames is not None:
         n_frames = int(frames)
     elif duration is not None:
         n_frames = max(1, int(round(duration * fps)))
+    elif end is not None:
+        n_frames = max(1, int(round((end - start) * fps)))
     else:
-        n_frames = int(math.floor(float(summary["ride_time_s"]) * fps)) + 1
-    return ride_timing(rows, summary, np.arange(n_frames) / fps, path.length, path.closed)
+        n_frames = int(math.floor((ride_time - start) * fps + 1e-9)) + 1
+    return ride_timing(rows, summary, start + np.arange(n_frames) / fps, path.length,
+                       path.closed)
 
 
 def _camera_rig(scene: RideScene, style, opts: RideOptions, *, eye=None,
@@ -421,12 +452,11 @@ def _render_frames(scene: RideScene, frame_cams: list, timing: RideTiming, opts:
     them to ``opts.out``; the time measured spans the loop and the writer's closing."""
     from tqdm import tqdm
 
-    from .hud import draw_hud
     from .raster import Rasterizer
     from .video import FrameWriter
 
     width, height, camera, lod = opts.width, opts.height, opts.camera, opts.lod
-    mesh, sty, n_frames = scene.mesh, scene.style, len(frame_cams)
+    mesh, n_frames = scene.mesh, len(frame_cams)
     rast = Rasterizer(width, height, ssaa=int(opts.ssaa), design=design)
     buf = np.empty((height, width, 3), dtype=np.uint8)
     use_auto = lod == "auto" and camera not in cams.ORTHO_VIEWS
@@ -445,26 +475,192 @@ def _render_frames(scene: RideScene, frame_cams: list, timing: RideTiming, opts:
 
                     eyes = np.array([c.eye for c in frame_cams[f:f + LOD_BATCH]])
                     selections = select_lod(mesh, eyes)
-                scene.place_train(float(timing.s[f]),
-                                  hide_first_car_if_inside=cam.eye if camera == "onride"
-                                  else None)
-                idx = scene.indices(selection=selections[f % LOD_BATCH]) if use_auto else \
-                    scene.indices(level=fixed_level)
-                tri_counts.append(len(idx))
-                img = rast.render(scene.vertices, scene.normals, scene.colors, idx, cam.view,
-                                  cam.proj, sun_dir=SUN_DIR, sun_intensity=SUN_INTENSITY,
-                                  ambient=AMBIENT, fog=scene.fog(),
-                                  background=scene.background(),
-                                  cull_backfaces=sty.backface_culling, out=buf)
-                if hud:
-                    draw_hud(img, 3.6 * abs(timing.v[f]), 3.6 * timing.max_v[f],
-                             timing.g_vert[f], timing.g_lat[f], timing.g_long[f])
+                img, n_tris = draw_frame(rast, scene, cam, timing, f, camera=camera,
+                                         selection=selections[f % LOD_BATCH] if use_auto
+                                         else None, level=fixed_level, hud=hud, out=buf)
+                tri_counts.append(n_tris)
                 writer.write(img)
                 bar.update(1)
         finally:
             bar.close()
         encoder = writer.encoder
     return FramesWritten(encoder, time.perf_counter() - t0, tri_counts)
+
+
+def draw_frame(rast, scene: RideScene, cam, timing: RideTiming, f: int, *, camera: str,
+               selection=None, level: int = 0, hud: bool = True, out=None):
+    """Draw frame ``f`` of a ride: place the train at ``timing.s[f]`` (the first car hidden
+    when the on-ride eye is inside it), draw the LOD ``selection`` (or the whole ``level``),
+    the world (the skybox when ``cam`` is inside it) and the cars seen by ``cam`` with
+    ``rast``, and the HUD on top. Returns
+    ``(image, triangles drawn)``; ``image`` is ``out`` when given."""
+    from .hud import draw_hud
+
+    scene.place_train(float(timing.s[f]),
+                      hide_first_car_if_inside=cam.eye if camera == "onride" else None)
+    idx = scene.indices(selection=selection, eye=cam.eye) if selection is not None else \
+        scene.indices(level=level, eye=cam.eye)
+    textured = scene.textures is not None
+    img = rast.render(scene.vertices, scene.normals, scene.colors, idx, cam.view, cam.proj,
+                      sun_dir=SUN_DIR, sun_intensity=SUN_INTENSITY, ambient=AMBIENT,
+                      fog=scene.fog(), background=scene.background(),
+                      cull_backfaces=scene.style.backface_culling, out=out,
+                      uvs=scene.uvs if textured else None,
+                      textures=scene.textures if textured else None)
+    if hud:
+        draw_hud(img, 3.6 * abs(timing.v[f]), 3.6 * timing.max_v[f], timing.g_vert[f],
+                 timing.g_lat[f], timing.g_long[f])
+    return img, len(idx)
+
+
+#: The train and simulator keywords of :func:`render_ride` that :func:`render_stills` takes.
+SIMULATE_OPTIONS = ("cars", "car_mass", "rolling", "drag", "initial_speed")
+
+
+def render_stills(track, times, *, size=(960, 540), style=None, camera: str = "onride",
+                  world: bool = True, hud: bool = False, train: bool = True, lod="auto",
+                  **simulate_options) -> list[np.ndarray]:
+    """On-ride (or other camera) stills of ``track`` at the ride times ``times`` (s).
+
+    One simulation from the station (as :func:`render_ride`), no file written: still ``i``
+    is the same image as the frame of :func:`render_ride` with the same options whose time
+    is ``times[i]`` (a time past the train's end state shows the train standing there).
+
+    Parameters
+    ----------
+    track : Track or str
+        A track, a ``.coaster`` path or a bundled track name.
+    times : sequence of float
+        Ride times (s, >= 0), in any order.
+    size : (int, int) or "WxH"
+        Image size (pixels).
+    style : str or Style, optional
+        Style name or file (default: the track's).
+    camera : {"onride", "chase", "free", "top", "front", "side"}
+        Camera mode (the free camera at its default pose).
+    world, hud, train : draw the ground and sky / the HUD / the cars.
+    lod : "auto" or int
+        As in :func:`render_ride`.
+    **simulate_options
+        ``cars``, ``car_mass``, ``rolling``, ``drag``, ``initial_speed`` as in
+        :func:`render_ride`.
+
+    Returns
+    -------
+    list of numpy.ndarray
+        One ``uint8 [H, W, 3]`` RGB image per time.
+    """
+    from .raster import Rasterizer
+
+    unknown = sorted(set(simulate_options) - set(SIMULATE_OPTIONS))
+    if unknown:
+        raise OptionError(f"render_stills: unknown option {unknown[0]!r} (expected "
+                          f"{', '.join(SIMULATE_OPTIONS)})")
+    t = np.asarray(list(times), dtype=np.float64).reshape(-1)
+    if t.size and (not np.all(np.isfinite(t)) or float(t.min()) < 0.0):
+        raise OptionError(f"render_stills: expected ride times >= 0 s, found {t.tolist()}")
+    phys = {"cars": 5, "car_mass": 600.0, "rolling": None, "drag": None,
+            "initial_speed": None}
+    phys.update(simulate_options)
+    opts = _check_ride_options("still.png", camera=camera, camera_path=None, size=size,
+                               fps=30.0, duration=None, frames=None, zoom=1.0, ssaa=1,
+                               cars=phys["cars"], lod=lod, dump_cameras=None)
+    if t.size == 0:
+        return []
+    scene, rig, timing, frame_cams = _prepare_ride(track, style, opts, RidePhysics(**phys),
+                                                   world=world, train=train, times=t)
+    rast = Rasterizer(opts.width, opts.height)
+    selections = _lod_selections(scene, opts, frame_cams)
+    level = 0 if opts.lod == "auto" else int(opts.lod)
+    out = []
+    for f, cam in enumerate(frame_cams):
+        img, _ = draw_frame(rast, scene, cam, timing, f, camera=opts.camera,
+                            selection=selections[f] if selections is not None else None,
+                            level=level, hud=hud)
+        out.append(np.array(img, copy=True))
+    return out
+
+
+def _lod_selections(scene: RideScene, opts: RideOptions, frame_cams: list):
+    """The LOD selection of every frame for ``lod auto`` with a perspective camera (None
+    otherwise), in batches of :data:`LOD_BATCH` like :func:`_render_frames`."""
+    from .lod import select_lod
+
+    if opts.lod != "auto" or opts.camera in cams.ORTHO_VIEWS:
+        return None
+    sel = []
+    for a in range(0, len(frame_cams), LOD_BATCH):
+        sel.extend(select_lod(scene.mesh, np.array([c.eye for c in frame_cams[a:a + LOD_BATCH]])))
+    return sel
+
+
+def _prepare_ride(track, style, opts: RideOptions, physics: RidePhysics, *, world: bool,
+                  train: bool, eye=None, yaw=None, pitch=None, times=None):
+    """Load the track and style, mesh it, time the ride (at ``times`` when given) and make
+    every frame's camera: ``(scene, rig, timing, frame_cams)``."""
+    from .. import runtime
+    from ..geometry.table import build_table
+    from .mesh import build_track_mesh
+
+    trk = _load_track(track)
+    sty = _style(style, trk)
+    if opts.lod != "auto" and not 0 <= int(opts.lod) < sty.n_levels:
+        raise OptionError(f"--lod: expected auto or a level in 0..{sty.n_levels - 1} for "
+                          f"style {sty.name}, found {opts.lod}")
+    runtime.ensure_init()
+    table = build_table(trk, ds=0.05)
+    mesh = build_track_mesh(table, sty)
+    path = TrackPath(table)
+    n_cars = int(physics.cars)
+    scene = RideScene(mesh, path, world=world, n_cars=n_cars if train else 0)  # (textures:
+    timing = _time_ride(table, path, sty, physics, opts, times=times)         # errors first)
+    rig = _camera_rig(scene, sty, opts, eye=eye, yaw=yaw, pitch=pitch)
+    frame_cams = _frame_cameras(rig, path, timing, n_cars, sty.car.length)
+    return scene, rig, timing, frame_cams
+
+
+def first_drop_time(track, *, style=None, **simulate_options) -> float:
+    """Ride time (s) at which the train's front crosses the crest of the first drop.
+
+    The ride is simulated as :func:`render_ride` does (the style's train, ``simulate_options``
+    as in :func:`render_stills`). With ``y`` the front's height along the trace and
+    ``d(t) = y(t) - min(y after t)`` the height still to lose, the first drop is the first
+    place where ``d`` reaches half its maximum (the biggest descent of the ride); its crest is
+    the next local maximum of ``y`` from there. 0 for a ride that never descends.
+    """
+    from ..geometry.table import build_table
+    from ..physics.simulation import SimParams, TRACE_COLUMNS, Train
+    from .. import runtime
+
+    unknown = sorted(set(simulate_options) - set(SIMULATE_OPTIONS))
+    if unknown:
+        raise OptionError(f"first_drop_time: unknown option {unknown[0]!r}")
+    trk = _load_track(track)
+    sty = _style(style, trk)
+    runtime.ensure_init()
+    table = build_table(trk, ds=0.05)
+    phys = {k: float(v) for k, v in simulate_options.items()
+            if k in ("rolling", "drag", "initial_speed") and v is not None}
+    train = Train.uniform(int(simulate_options.get("cars", 5)),
+                          float(simulate_options.get("car_mass", 600.0)), sty.car.length,
+                          CAR_GAP)
+    rows, _ = simulate_ride(table, train, SimParams(**phys))
+    return drop_crest_time(rows[:, TRACE_COLUMNS.index("t")], rows[:, TRACE_COLUMNS.index("y")])
+
+
+def drop_crest_time(t: np.ndarray, y: np.ndarray) -> float:
+    """The crest time of the first drop of a height trace ``y(t)`` (see
+    :func:`first_drop_time`)."""
+    t, y = np.asarray(t, np.float64), np.asarray(y, np.float64)
+    if len(y) < 2:
+        return 0.0
+    to_lose = y - np.minimum.accumulate(y[::-1])[::-1]
+    if float(to_lose.max()) <= 1e-6:
+        return 0.0
+    i = int(np.flatnonzero(to_lose >= 0.5 * float(to_lose.max()))[0])
+    while i + 1 < len(y) and y[i + 1] >= y[i]:
+        i += 1
+    return float(t[i])
 
 
 def _write_camera_dump(file, frame_cams: list, timing: RideTiming, width: int,

@@ -3,10 +3,11 @@
 World coordinates are kept as the track file gives them (right-handed, Y up, metres); the
 ground is the plane y = 0, as everywhere in tcoaster (``docs/track-format.md``), so a track is
 "lifted above the ground" by its own heights and is never moved: positions in ``--dump-cameras``,
-``tcoaster mesh`` and the physics trace stay comparable. The ground quad
-(:func:`tcoaster.render.mesh.ground_part`) is centred under the track, twice its larger horizontal
-extent (thesis 5.5.8 centres the track on its ground the same way); the sky is the style's
-``sky_top`` → ``sky_horizon`` gradient.
+``tcoaster mesh`` and the physics trace stay comparable. The ground quad and the skybox
+(:mod:`tcoaster.render.world`) are centred under the track, twice its larger horizontal
+extent (thesis 5.5.8 centres the track on its ground the same way), textured as the style's
+``[world]`` table says; where no skybox is drawn the sky is the style's ``sky_top`` →
+``sky_horizon`` gradient.
 
 :class:`RideScene` keeps every level's parts in one static vertex set (built once) plus a
 slice for the train's cars that is overwritten every frame, and hands out per-frame index
@@ -17,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..geometry.table import TrackTable
-from .mesh import TrackMesh, ground_part
+from .mesh import TrackMesh
 
 #: Default gap (m) along the track between one car's back and the next car's front.
 CAR_GAP = 0.3
@@ -183,13 +184,24 @@ class RideScene:
                 v0 += part.n_vertices
                 t0 += part.n_triangles
         self._ground_tris = np.zeros((0, 3), dtype=np.int32)
+        self._sky_tris = np.zeros((0, 3), dtype=np.int32)
+        #: The world (:class:`tcoaster.render.world.World`), None without it.
+        self.world_geometry = None
+        uv_chunks = [np.tile(np.float32([0.0, 0.0, -1.0]), (v0, 1))]
         if world:
-            g = ground_part(mesh)
-            pos.append(g.positions)
-            nrm.append(g.normals)
-            col.append(g.colors)
-            self._ground_tris = (g.triangles + v0).astype(np.int32)
-            v0 += g.n_vertices
+            from .world import build_world
+
+            w = build_world(mesh)
+            self.world_geometry = w
+            pos.append(w.positions)
+            nrm.append(w.normals)
+            col.append(w.colors)
+            uv_chunks.append(w.uvs)
+            self._ground_tris = (w.ground + v0).astype(np.int32)
+            self._sky_tris = (w.sky + v0).astype(np.int32)
+            v0 += len(w.positions)
+        #: The textures of the world (None: nothing textured, the rasterizer needs no uvs).
+        self.textures = self.world_geometry.textures if self.world_geometry else None
         self._car_v0 = v0
         nv_car = len(car.vertices)
         self._car_local = (np.asarray(car.vertices, np.float64), np.asarray(car.normals,
@@ -206,6 +218,9 @@ class RideScene:
         self.vertices = np.ascontiguousarray(np.concatenate(pos).astype(np.float32))
         self.normals = np.ascontiguousarray(np.concatenate(nrm).astype(np.float32))
         self.colors = np.ascontiguousarray(np.concatenate(col).astype(np.float32))
+        uv_chunks.append(np.tile(np.float32([0.0, 0.0, -1.0]), (v0 - self._car_v0, 1)))
+        #: Per vertex ``(u, v, texture)`` (texture -1: untextured), for the rasterizer.
+        self.uvs = np.ascontiguousarray(np.concatenate(uv_chunks).astype(np.float32))
         self._static_tris = np.concatenate(tris).astype(np.int32) if tris else \
             np.zeros((0, 3), np.int32)
         lo, hi = self.track_bounds()
@@ -274,9 +289,10 @@ class RideScene:
                 self._cars_visible[0] = False
 
     # -- indices ---------------------------------------------------------------------------------
-    def indices(self, selection=None, level: int | None = None) -> np.ndarray:
+    def indices(self, selection=None, level: int | None = None, eye=None) -> np.ndarray:
         """The triangles to draw this frame, ``int32 [M, 3]``: either a whole ``level`` or
-        the ranges of a :class:`~tcoaster.render.lod.LodSelection`, then the ground and the cars."""
+        the ranges of a :class:`~tcoaster.render.lod.LodSelection`, then the ground, the
+        skybox (when the camera's ``eye`` is given and inside it) and the cars."""
         chunks = []
         if selection is not None:
             for lv in range(self.mesh.n_levels):
@@ -293,6 +309,9 @@ class RideScene:
                 a = self._tri_start[(lv, j)]
                 chunks.append(self._static_tris[a:a + part.n_triangles])
         chunks.append(self._ground_tris)
+        if eye is not None and self.world_geometry is not None \
+                and self.world_geometry.sky_visible(eye):
+            chunks.append(self._sky_tris)
         for c, tris in enumerate(self._car_tris):
             if self._cars_visible[c]:
                 chunks.append(tris)
