@@ -43,7 +43,7 @@ def build_parser() -> argparse.ArgumentParser:
                         help="on an internal error, print the Python traceback too")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
 
-    from . import demo, edit, optimize, physics, render, track
+    from . import demo, edit, optimize, physics, render, report, track
 
     # registration order is the order of `tcoaster --help`
     track.register_info(sub, add_arch)
@@ -55,6 +55,7 @@ def build_parser() -> argparse.ArgumentParser:
     track.register_build(sub, add_arch)
     render.register(sub, add_arch)
     optimize.register(sub, add_arch)
+    report.register(sub, add_arch)
     return parser
 
 
