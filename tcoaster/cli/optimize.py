@@ -14,7 +14,7 @@ from ..errors import OptionError
 from .common import EXIT_FINDINGS, EXIT_OK, print_json
 
 EXIT_INTERRUPTED = 130
-from .physics import add_simulate_options, build_inputs
+from .physics import add_cluster_options, add_simulate_options, build_inputs, cluster_from_args
 
 
 def _segment_range(text: str) -> tuple[int, int]:
@@ -86,8 +86,9 @@ def cmd_optimize(args) -> int:
     refuse_overwriting_input(spec.path, args.output)
     if args.plot or args.report:
         plots._pyplot()  # fail before the search if matplotlib is missing
+    cluster = cluster_from_args(args)  # --ray: checked (and Ray's presence) before the search
     runtime.init(args.arch)
-    result = optimize(spec, progress=not args.json and not args.quiet)
+    result = optimize(spec, progress=not args.json and not args.quiet, cluster=cluster)
     if result.track is None:
         print(f"tcoaster: no feasible candidate found in {result.evaluations} evaluations "
               "(every one failed the design checks or ended differently); nothing written",
@@ -164,5 +165,6 @@ def register(sub, add_arch: Callable[[argparse.ArgumentParser], None]) -> None:
                    help="vertical and lateral g against arc length, start vs result")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar, no summary")
+    add_cluster_options(p, None)
     add_arch(p)
     p.set_defaults(func=cmd_optimize)

@@ -180,7 +180,9 @@ def add_sweep_parser(subparsers, add_arch) -> None:
         "sweep", help="simulate a grid or Latin hypercube of train variants",
         description="Vary per-variant parameters (" + ", ".join(VARY_NAMES) + ") over a full "
                     "grid (--vary NAME=START:STOP:COUNT ...) or a Latin hypercube (--random N "
-                    "--seed S, --vary NAME=START:STOP) and write one row per variant.")
+                    "--seed S, --vary NAME=START:STOP) and write one row per variant, "
+                    "streamed to the file chunk by chunk (in this process, or on Ray "
+                    "workers with --ray; the file is the same either way).")
     add_simulate_options(p)
     p.add_argument("--vary", action="append", default=[], metavar="NAME=START:STOP:COUNT",
                    help="a varied parameter (repeatable)")
@@ -193,19 +195,55 @@ def add_sweep_parser(subparsers, add_arch) -> None:
     p.add_argument("--metric", default="max_g_vert",
                    help="summary key of the heatmap (default max_g_vert)")
     p.add_argument("--batch-size", type=int, default=100_000,
-                   help="variants per simulate call (default 100000)")
+                   help="variants per simulate call in this process (default 100000)")
+    add_cluster_options(p, "variants per chunk sent to a worker")
     add_arch(p)
     p.set_defaults(func=cmd_sweep)
 
 
+def add_cluster_options(p: argparse.ArgumentParser, chunk_help: str | None) -> None:
+    """``--ray [ADDRESS]``, ``--workers``, ``--threads`` (and ``--chunk-size``)."""
+    p.add_argument("--ray", nargs="?", const="local", default=None, metavar="ADDRESS",
+                   help="run on Ray: no ADDRESS starts a local instance, 'auto' joins a "
+                        "running cluster, ray://HOST:PORT a remote one (pip install "
+                        "\"tcoaster[ray]\"; docs/cluster.md)")
+    p.add_argument("--workers", type=int, default=None, metavar="N",
+                   help="Ray workers (default: the cluster's CPUs / --threads, or its GPUs "
+                        "with --arch gpu)")
+    p.add_argument("--threads", type=int, default=1, metavar="T",
+                   help="Taichi threads per Ray worker (default 1)")
+    if chunk_help:
+        p.add_argument("--chunk-size", type=int, default=None, metavar="N",
+                       help=f"{chunk_help} (default 5000, at least 1024 per thread)")
+
+
+def cluster_from_args(args):
+    """The :class:`~tcoaster.physics.cluster.Cluster` of ``--ray`` (None without it); the
+    options are checked and Ray's presence too, before any work starts."""
+    from ..physics.cluster import Cluster, require_ray
+
+    if args.ray is None:
+        if args.workers is not None:
+            raise OptionError("--workers: needs --ray")
+        if args.threads != 1:
+            raise OptionError("--threads: needs --ray")
+        return None
+    require_ray()
+    return Cluster(address=None if args.ray == "local" else args.ray, workers=args.workers,
+                   threads=args.threads, arch=getattr(args, "arch", "cpu") or "cpu")
+
+
 def cmd_sweep(args) -> int:
-    """``tcoaster sweep``: run the sweep, write the table (and the plot)."""
+    """``tcoaster sweep``: run the sweep, stream the table to the file (and plot)."""
     from .. import runtime
     from ..physics.simulation import SUMMARY_KEYS
+    from ..physics.sweep import LazyGrid, check_size, default_chunk, write_sweep
     from ..cli.physics import build_inputs
 
     if not args.vary:
         raise OptionError("--vary: give at least one NAME=START:STOP:COUNT")
+    if not 0 <= args.seed < 2**63:
+        raise OptionError(f"--seed: expected an integer 0..2**63-1, found {args.seed}")
     ranges = [parse_vary(s) for s in args.vary]
     names = [r.name for r in ranges]
     if len(set(names)) != len(names):
@@ -224,33 +262,72 @@ def cmd_sweep(args) -> int:
         require_pyplot()
     if args.batch_size < 1:
         raise OptionError(f"--batch-size: expected >= 1, found {args.batch_size}")
+    if args.chunk_size is not None and args.chunk_size < 1:
+        raise OptionError(f"--chunk-size: expected >= 1, found {args.chunk_size}")
+    cluster = cluster_from_args(args)
     values = latin_hypercube(ranges, args.random, args.seed) if args.random is not None \
-        else grid(ranges)
+        else LazyGrid(ranges)
+    n = len(values) if isinstance(values, LazyGrid) else len(values[names[0]])
+    keep = [names[0], names[1], args.metric, "end_state"] if args.plot else []
+    check_size(n, 8 * len(keep) + (44 if keep else 0), "--plot")  # before any work
     track, train, params = build_inputs(args)
-    if "cars" in values:
-        c = np.round(values["cars"])
-        if (c < 1).any() or (c > len(train.cars)).any():
+    if "cars" in names:
+        r = ranges[names.index("cars")]
+        lo, hi = sorted((round(r.start), round(r.stop)))
+        if lo < 1 or hi > len(train.cars):
             raise OptionError(f"--vary cars: expected 1..{len(train.cars)} (raise --cars)")
-    runtime.init(args.arch)
-    from tqdm import tqdm
+    if cluster is None:
+        runtime.init(args.arch)
+    chunk = args.chunk_size or (args.batch_size if cluster is None else
+                                default_chunk(args.threads))
+    import contextlib
 
-    n = len(values[names[0]])
-    with tqdm(total=n, unit="variant", desc="sweep", leave=False) as bar:
-        def progress(frac):
-            bar.update(int(round(frac * n)) - bar.n)
-
-        table = run_sweep(track, train, params, values, args.batch_size, progress)
-        bar.update(n - bar.n)
-    write_table(out, table)
+    # the cluster starts (and fails) before the bar; it stops when the sweep ends or fails
+    with cluster if cluster is not None else contextlib.nullcontext(), \
+            _chunk_bar(n, chunk) as progress:
+        counts, table = write_sweep(out, track, train, params, values, chunk, cluster,
+                                    progress, keep)
     if args.plot:
-        shape = None if args.random is not None else (ranges[0].count, ranges[1].count)
-        if shape is not None and len(ranges) > 2:
-            # more than two varied parameters: plot the first slice of the others
-            keep = np.ones(n, dtype=bool)
-            for r in ranges[2:]:
-                keep &= table[r.name] == table[r.name][0]
-            table = {k: v[keep] for k, v in table.items()}
-        plot_heatmap(args.plot, table, names[0], names[1], args.metric, shape)
-    counts = {s: int((table["end_state"] == s).sum()) for s in np.unique(table["end_state"])}
+        _sweep_plot(args, ranges, names, table, n)
     print(f"{n} variants -> {out}: " + ", ".join(f"{k} {v}" for k, v in sorted(counts.items())))
     return 0
+
+
+class _chunk_bar:
+    """A progress bar over chunks (tqdm, stderr) showing variants/s; ``progress(frac)``."""
+
+    def __init__(self, n: int, chunk: int) -> None:
+        self.n, self.chunk = n, chunk
+
+    def __enter__(self):
+        import time
+
+        from tqdm import tqdm
+
+        self.bar = tqdm(total=-(-self.n // self.chunk), unit="chunk", desc="sweep",
+                        leave=False)
+        t0 = time.perf_counter()
+
+        def progress(frac: float) -> None:
+            done = frac * self.n
+            chunks = self.bar.total if frac >= 1.0 else int(done // self.chunk)
+            if chunks > self.bar.n:
+                self.bar.set_postfix_str(
+                    f"{done / max(time.perf_counter() - t0, 1e-9):.0f} variants/s",
+                    refresh=False)
+                self.bar.update(chunks - self.bar.n)
+
+        return progress
+
+    def __exit__(self, *exc) -> None:
+        self.bar.close()
+
+
+def _sweep_plot(args, ranges, names, table, n) -> None:
+    shape = None if args.random is not None else (ranges[0].count, ranges[1].count)
+    if shape is not None and len(ranges) > 2:
+        # more than two varied parameters: plot the slice where the others are at their
+        # start, every (product of the other counts)-th row of the grid
+        step = n // (ranges[0].count * ranges[1].count)
+        table = {k: v[::step] for k, v in table.items()}
+    plot_heatmap(args.plot, table, names[0], names[1], args.metric, shape)

@@ -18,6 +18,7 @@ and checked in order at the end.
 from __future__ import annotations
 
 import math
+import sys
 import time
 from dataclasses import dataclass
 from typing import Callable
@@ -385,8 +386,10 @@ def chunk_size(spec: OptimizeSpec, max_batch_bytes: int = MAX_BATCH_BYTES) -> in
 
 def evaluate(spec: OptimizeSpec, offsets: list[np.ndarray], expected_end: str | None,
              timing: Timing, max_batch_bytes: int = MAX_BATCH_BYTES,
-             intersections: IntersectionScreen | None = None) -> list[Evaluation]:
-    """Evaluate candidates: build each, screen, ride all feasible ones as one batch per chunk."""
+             intersections: IntersectionScreen | None = None, cluster=None
+             ) -> list[Evaluation]:
+    """Evaluate candidates: build each, screen, ride all feasible ones as one batch per chunk
+    (on the workers of a started ``cluster``, one chunk per worker at least, when given)."""
     t0 = time.perf_counter()
     out: list[Evaluation] = []
     built: list[tuple[int, Track]] = []
@@ -398,9 +401,30 @@ def evaluate(spec: OptimizeSpec, offsets: list[np.ndarray], expected_end: str | 
             out.append(Evaluation(None, INFEASIBLE * 2, None, None))
     timing.candidates += time.perf_counter() - t0
     size = chunk_size(spec, max_batch_bytes)
+    if cluster is not None and built:
+        size = min(size, -(-len(built) // len(cluster.actors)))
+        chunks = ((built[c0:c0 + size],) for c0 in range(0, len(built), size))
+        for part, spent in cluster.map(evaluate_chunk, chunks,
+                                       shared=(spec, expected_end, intersections)):
+            for i, e in part:
+                out[i] = e
+            for key, value in spent.__dict__.items():
+                setattr(timing, key, getattr(timing, key) + value)
+        return out
     for c0 in range(0, len(built), size):
         _evaluate_chunk(spec, built[c0:c0 + size], out, expected_end, timing, intersections)
     return out
+
+
+def evaluate_chunk(spec: OptimizeSpec, expected_end: str | None,
+                   intersections: IntersectionScreen | None, chunk: list[tuple[int, Track]]
+                   ) -> tuple[list[tuple[int, Evaluation]], Timing]:
+    """One chunk of :func:`evaluate` on a cluster worker: ``[(index, Evaluation)]`` and the
+    seconds per stage."""
+    timing = Timing()
+    out: dict[int, Evaluation] = {}
+    _evaluate_chunk(spec, chunk, out, expected_end, timing, intersections)
+    return sorted(out.items(), key=lambda kv: kv[0]), timing
 
 
 def _evaluate_chunk(spec: OptimizeSpec, chunk: list[tuple[int, Track]], out: list,
@@ -452,7 +476,7 @@ def _final_choice(elite: list[tuple[float, int, np.ndarray, Track, list]]):
 
 def optimize(spec: OptimizeSpec, *, progress: bool = False,
              on_generation: Callable[[dict], None] | None = None,
-             max_batch_bytes: int = MAX_BATCH_BYTES) -> OptimizeResult:
+             max_batch_bytes: int = MAX_BATCH_BYTES, cluster=None) -> OptimizeResult:
     """Run CMA-ES on ``spec``'s free variables; every generation is one batched evaluation.
 
     Parameters
@@ -465,6 +489,11 @@ def optimize(spec: OptimizeSpec, *, progress: bool = False,
         Called with each generation's log row.
     max_batch_bytes : int
         Memory bound of one build + simulate chunk (see :func:`chunk_size`).
+    cluster : Cluster, str or True, optional
+        Evaluate each generation's chunks on Ray workers
+        (:class:`tcoaster.physics.cluster.Cluster`, an address, or True for a local
+        instance); a cluster not started yet is started here and stopped at the end. The
+        result is the same as without it.
 
     Returns
     -------
@@ -478,6 +507,10 @@ def optimize(spec: OptimizeSpec, *, progress: bool = False,
     """
     import cma
 
+    from ..physics.cluster import as_cluster
+
+    cl = as_cluster(cluster)
+    owner = cl is not None and not cl.started
     timing = Timing()
     t_start = time.perf_counter()
     x0 = unit_start(spec)
@@ -498,10 +531,13 @@ def optimize(spec: OptimizeSpec, *, progress: bool = False,
     best_value = elite[0][0] if elite else math.inf
     bar = _progress_bar(spec.generations) if progress else None
     try:
+        if owner:
+            cl.start()
         for generation in range(1, spec.generations + 1):
             xs = es.ask()
             offs = [offsets_of(spec, x) for x in xs]
-            evals = evaluate(spec, offs, expected_end, timing, max_batch_bytes, intersections)
+            evals = evaluate(spec, offs, expected_end, timing, max_batch_bytes, intersections,
+                             cl)
             values = [e.objective for e in evals]
             es.tell(xs, values)
             evaluations += len(evals)
@@ -528,6 +564,8 @@ def optimize(spec: OptimizeSpec, *, progress: bool = False,
     finally:
         if bar is not None:
             bar.close()
+        if owner:
+            cl.stop(graceful=not interrupted and sys.exc_info()[0] is None)
     chosen = _final_choice(elite)
     seconds = time.perf_counter() - t_start
     best = None if chosen is None else Evaluation(chosen[2], chosen[0], chosen[3], None)
@@ -550,5 +588,5 @@ def _progress_bar(total: int):
 
 
 __all__ = ["ELITE", "INFEASIBLE", "MAX_BATCH_BYTES", "OptimizeResult", "apply_free",
-           "candidate", "chunk_size", "evaluate", "goal_values", "objective", "optimize",
-           "screen"]
+           "candidate", "chunk_size", "evaluate", "evaluate_chunk", "goal_values", "objective",
+           "optimize", "screen"]
