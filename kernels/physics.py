@@ -47,11 +47,13 @@ vec2 = ti.types.vector(2, ti.f64)
 
 #: One variant's numbers for a whole launch: its index ``i_v`` and track ``k``, the time step
 #: ``dt`` (s), the track's ``length`` (m), ``closed`` (0/1) and ``inv_length`` (1/m), the
-#: train's inverse mass ``inv_m`` (1/kg), the ``integrator`` code (``INT_*``) and
-#: ``g_difference`` (1: g-forces from velocity differences).
+#: train's inverse mass ``inv_m`` (1/kg), the ``integrator`` code (``INT_*``),
+#: ``g_difference`` (1: g-forces from velocity differences), ``inv_dt`` (1/s) and ``drag_c``
+#: (s/m): ``dt`` times the derivative of the drag's deceleration by ``|v|`` per unit ``|v|``,
+#: ``dt rho CdA / M``, of the linearly implicit drag (:func:`func_integrator_step`).
 Constants = ti.types.struct(i_v=ti.i32, k=ti.i32, dt=ti.f64, length=ti.f64, closed=ti.f64,
                             inv_length=ti.f64, inv_m=ti.f64, integrator=ti.i32,
-                            g_difference=ti.i32)
+                            g_difference=ti.i32, inv_dt=ti.f64, drag_c=ti.f64)
 #: A variant's state row (``ST_*``) in registers: position ``s`` (m, unwrapped), speed ``v``
 #: (m/s), ``phase`` (``PH_*``), station ``timer`` (s), arrival ``target`` (m), ``left``
 #: (1 once the train left its first station), dispatches ``ndisp``, first end state ``end``
@@ -61,7 +63,7 @@ Constants = ti.types.struct(i_v=ti.i32, k=ti.i32, dt=ti.f64, length=ti.f64, clos
 #: ``gv0, gl0, glo0``, ``energy`` (J) and the start position ``s_start`` (m).
 Ride = ti.types.struct(s=ti.f64, v=ti.f64, phase=ti.i32, timer=ti.f64, target=ti.f64,
                        left=ti.f64, ndisp=ti.f64, end=ti.i32, end_time=ti.f64, done=ti.i32,
-                       gvalid=ti.i32, station_seg=ti.i32, steps=ti.i32, a_t=ti.f64,
+                       gvalid=ti.i32, station_seg=ti.i32, steps=ti.i64, a_t=ti.f64,
                        gv0=ti.f64, gl0=ti.f64, glo0=ti.f64, energy=ti.f64, s_start=ti.f64)
 #: A variant's accumulators (``AC_*``): distance (m), max and min |v| (m/s), max and min
 #: vertical g, max |lateral| and |longitudinal| g, airtime (s), energy lost (J), running steps.
@@ -88,14 +90,16 @@ Step = ti.types.struct(s_old=ti.f64, v_old=ti.f64, s_int=ti.f64, v_pred=ti.f64,
 def kernel_simulate(geo: f64_3d, sc: vsc_1d, samp_seg: i32_2d, chain: f64_3d, tk: vtk_1d,
                     seg_start: f64_2d, seg_beh: i32_2d, seg_par: f64_3d, run_end: f64_2d,
                     n_seg: i32_1d, car: f64_2d, vtrack: i32_1d, vncar: i32_1d, vpar: vvp_1d,
-                    vmass: vms_1d, cfg: f64_1d, n_steps: ti.i32, n_total: ti.i32,
-                    every: ti.i32, row0: ti.i32, state: f64_2d, acc: f64_2d, gst: f64_3d,
+                    vmass: vms_1d, cfg: f64_1d, n_steps: ti.i32, n_total: ti.i64,
+                    every: ti.i64, row0: ti.i64, state: f64_2d, acc: f64_2d, gst: f64_3d,
                     trace: f64_3d):
     """Advance every variant by up to ``n_steps`` steps (never past step ``n_total``).
 
     Serial in time, parallel over variants ``i_v``; ``state``/``acc``/``gst`` are read at the
     start and written back at the end, so consecutive launches continue the same run.
-    ``every > 0`` writes a trace row every ``every`` steps into ``trace[i_v, row - row0]``.
+    ``every > 0`` writes a trace row every ``every`` steps into ``trace[i_v, row - row0]``,
+    and one at the step where the variant ends (or reaches ``n_total``) into the next row.
+    Step counts are 64-bit.
     One pass over the cars per step in the common case: the forces and analytic g-forces at
     the new state are evaluated together and reused as the next step's initial forces. The
     pass runs at the predicted constrained speed (the last lift speed, the station carry), so
@@ -118,13 +122,16 @@ def kernel_simulate(geo: f64_3d, sc: vsc_1d, samp_seg: i32_2d, chain: f64_3d, tk
                     func_wait_in_station(ride, memo, step, const, cfg)
                 else:
                     func_integrate(ride, totals, memo, step, const, track, train, cfg)
-                    func_constrain(ride, memo, step, const, track, train, cfg)
+                    if step.event != END_UNSTABLE:
+                        func_constrain(ride, memo, step, const, track, train, cfg)
                 func_count_step(ride, totals, step, const)
-                if step.event != END_RAN_OFF:
+                if step.event != END_RAN_OFF and step.event != END_UNSTABLE:
                     func_step_gforces(ride, totals, memo, step, const, track, train, cfg, gst)
                 func_end_run(ride, step, const, cfg)
-                if every > 0 and ride.steps % every == 0:
-                    func_write_trace_row(ride, memo, const, track, train, every, row0, trace)
+                if every > 0 and (ride.steps % every == 0 or ride.done == 1
+                                  or ride.steps == n_total):
+                    func_write_trace_row(ride, memo, const, track, train, every, row0,
+                                         n_total, trace)
         if memo.e_dirty == 1:
             ride.energy = func_energy(memo.s_e, memo.v_e, const.i_v, const.k, track, train)
         func_store_ride(ride, const, state)
@@ -141,10 +148,12 @@ def func_constants(i_v: ti.i32, track: ti.template(), train: ti.template(),
     total_m = 0.0  # summed in func_eval's order, so 1 / total_m is 1 / ev[6] exactly
     for c in range(train.vncar[i_v]):
         total_m += train.vmass[i_v][c]
+    inv_m = 1.0 / total_m
     return Constants(i_v=i_v, k=k, dt=cfg[CFG_DT], length=track.tk[k][1],
-                     closed=track.tk[k][2], inv_length=track.tk[k][5], inv_m=1.0 / total_m,
+                     closed=track.tk[k][2], inv_length=track.tk[k][5], inv_m=inv_m,
                      integrator=ti.cast(cfg[CFG_INTEGRATOR], ti.i32),
-                     g_difference=cfg[CFG_GMETHOD] > 0.5)
+                     g_difference=cfg[CFG_GMETHOD] > 0.5, inv_dt=1.0 / cfg[CFG_DT],
+                     drag_c=cfg[CFG_DT] * cfg[CFG_RHO] * train.vpar[i_v][VP_CDA] * inv_m)
 
 
 @ti.func
@@ -157,7 +166,7 @@ def func_load_ride(state: ti.template(), i_v: ti.i32) -> Ride:
                 end_time=state[i_v, ST_ENDT], done=ti.cast(state[i_v, ST_DONE], ti.i32),
                 gvalid=ti.cast(state[i_v, ST_GVALID], ti.i32),
                 station_seg=ti.cast(state[i_v, ST_STSEG], ti.i32),
-                steps=ti.cast(state[i_v, ST_STEPS], ti.i32), a_t=state[i_v, ST_A],
+                steps=ti.cast(state[i_v, ST_STEPS], ti.i64), a_t=state[i_v, ST_A],
                 gv0=state[i_v, ST_GV0], gl0=state[i_v, ST_GL0], glo0=state[i_v, ST_GLO0],
                 energy=state[i_v, ST_E], s_start=state[i_v, ST_SSTART])
 
@@ -242,11 +251,18 @@ def func_wait_in_station(ride: ti.template(), memo: ti.template(), step: ti.temp
 
 
 @ti.func
-def func_integrator_step(s: ti.f64, v: ti.f64, a0: ti.f64, phase: ti.i32, const: ti.template(),
-                         track: ti.template(), train: ti.template(), cfg: ti.template()) -> vec2:
+def func_integrator_step(s: ti.f64, v: ti.f64, a0: ti.f64, damp: ti.f64, phase: ti.i32,
+                         const: ti.template(), track: ti.template(), train: ti.template(),
+                         cfg: ti.template()) -> vec2:
     """``(s, v)`` after one step of the run's integrator, from the acceleration ``a0`` at
     ``(s, v)``: semi-implicit Euler (``v`` first), explicit Euler or classic RK4 (three more
-    force passes)."""
+    force passes).
+
+    The Euler methods take the drag linearly implicit: ``v1 = v + dt a0 damp`` with
+    ``damp = 1 / (1 + dt rho CdA |v| / M)`` (the drag's deceleration ``k v |v|`` linearized
+    about ``v``: ``dt`` times its derivative is ``2 k |v| dt``), so a stiff drag (a light car,
+    a large CdA) relaxes to the terminal speed instead of overshooting. RK4 is explicit.
+    """
     dt = const.dt
     s1 = s
     v1 = v
@@ -265,10 +281,10 @@ def func_integrator_step(s: ti.f64, v: ti.f64, a0: ti.f64, phase: ti.i32, const:
         v1 = v + dt / 6.0 * (a0 + 2.0 * a2 + 2.0 * a3 + a4)
         s1 = s + dt / 6.0 * (v + 2.0 * v2 + 2.0 * v3 + v4)
     elif const.integrator == INT_EULER:
-        v1 = v + dt * a0
+        v1 = v + dt * a0 * damp
         s1 = s + dt * v
     else:
-        v1 = v + dt * a0
+        v1 = v + dt * a0 * damp
         s1 = s + dt * v1
     return vec2(s1, v1)
 
@@ -295,18 +311,36 @@ def func_integrate(ride: ti.template(), totals: ti.template(), memo: ti.template
                    step: ti.template(), const: ti.template(), track: ti.template(),
                    train: ti.template(), cfg: ti.template()):
     """Move a train that is not waiting by one step, from the forces at the step's start
-    (the last step's pass when it is still valid), and book the energy lost on the way."""
+    (the last step's pass when it is still valid), and book the energy lost on the way.
+
+    The work booked is the resisting force the step applied (with the implicit drag,
+    ``max(F_resist damp + sign(v) F_drive (1 - damp), 0)``) times the path at the step's mean
+    speed ``(|v| + |v1|) dt / 2`` (the Euler methods; the path ``|s1 - s|`` for RK4 and a
+    stop at a turn), so that on the level it equals the kinetic energy lost. A step that leaves the
+    physical range (``|v| > SPEED_LIMIT``, or not finite) is not taken: the event is
+    ``END_UNSTABLE`` and the state stays the last stable one.
+    """
     ev0 = memo.evc
     if memo.have_evc == 0:
         ev0 = func_eval(ride.s, ride.v, ride.phase, 0.0, const.i_v, const.k, track, train, cfg,
                         False)
     a0 = func_accel(ev0, ride.v, const.inv_m)
-    sv = func_integrator_step(ride.s, ride.v, a0, ride.phase, const, track, train, cfg)
+    damp = 1.0 / (1.0 + const.drag_c * ti.abs(ride.v))
+    sv = func_integrator_step(ride.s, ride.v, a0, damp, ride.phase, const, track, train, cfg)
     func_stop_at_turn(ride.s, ride.v, a0, sv, ride.phase, const, track, train, cfg)
-    totals.elost += ev0[1] * ti.abs(sv[0] - ride.s)
-    ride.s = sv[0]
-    ride.v = sv[1]
-    step.s_int = sv[0]
+    if ti.abs(sv[1]) <= SPEED_LIMIT:
+        f_res = ev0[1]
+        path = ti.abs(sv[0] - ride.s)
+        if const.integrator != INT_RK4:
+            f_res = ti.max(ev0[1] * damp + ti.math.sign(ride.v) * ev0[0] * (1.0 - damp), 0.0)
+            if sv[1] != 0.0 or ride.v == 0.0:  # not stopped at a turn: the mean speed's path
+                path = 0.5 * (ti.abs(ride.v) + ti.abs(sv[1])) * const.dt
+        totals.elost += f_res * path
+        ride.s = sv[0]
+        ride.v = sv[1]
+    else:
+        step.event = END_UNSTABLE
+    step.s_int = ride.s
 
 
 @ti.func
@@ -420,11 +454,15 @@ def func_count_step(ride: ti.template(), totals: ti.template(), step: ti.templat
     ride.a_t = 0.0
     if step.constrained == 0:
         ride.a_t = (ride.v - step.v_old) / const.dt
-    totals.dist += ti.abs(ride.s - step.s_old)
+    ds = ti.abs(ride.s - step.s_old)
+    totals.dist += ds
     av = ti.abs(ride.v)
+    # the step's mean speed too, so that distance <= ride time * max speed holds exactly
+    am = ds * const.inv_dt
+    am = av if av > am else am
     # comparisons, not ti.max/ti.min (NaN-preserving, three instructions each on x86):
     # nothing here is NaN
-    totals.vmax = av if av > totals.vmax else totals.vmax
+    totals.vmax = am if am > totals.vmax else totals.vmax
     if ride.phase == PH_RUNNING:
         totals.vmin = av if av < totals.vmin else totals.vmin
         totals.nrun += 1.0
@@ -476,22 +514,26 @@ def func_step_gforces(ride: ti.template(), totals: ti.template(), memo: ti.templ
 def func_end_run(ride: ti.template(), step: ti.template(), const: ti.template(),
                  cfg: ti.template()):
     """Record the step's event as the end state if it is the first; stop simulating the
-    variant unless the run continues after its end (never after running off the track)."""
+    variant unless the run continues after its end (never after running off the track or
+    an unstable step)."""
     if step.event != END_NONE:
-        if ride.end == END_NONE:
+        if ride.end == END_NONE or step.event == END_UNSTABLE:
             ride.end = step.event
             ride.end_time = ride.steps * const.dt
-        if cfg[CFG_CONTINUE] < 0.5 or step.event == END_RAN_OFF:
+        if cfg[CFG_CONTINUE] < 0.5 or step.event == END_RAN_OFF or \
+                step.event == END_UNSTABLE:
             ride.done = 1
 
 
 @ti.func
 def func_write_trace_row(ride: ti.template(), memo: ti.template(), const: ti.template(),
-                         track: ti.template(), train: ti.template(), every: ti.i32,
-                         row0: ti.i32, trace: ti.template()):
-    """Write the state after step ``ride.steps`` (a multiple of ``every``) as its trace row,
-    if that row belongs to this launch (the energy is evaluated here when due)."""
-    row = ride.steps // every - 1 - row0
+                         track: ti.template(), train: ti.template(), every: ti.i64,
+                         row0: ti.i64, n_total: ti.i64, trace: ti.template()):
+    """Write the state after step ``ride.steps`` as its trace row ``ceil(steps / every) - 1``
+    (a multiple of ``every``, or the step where the variant ended or the run reached
+    ``n_total``, which takes the next row and the end-state code), if that row belongs to
+    this launch (the energy is evaluated here when due)."""
+    row = (ride.steps + every - 1) // every - 1 - row0
     if row >= 0 and row < trace.shape[1]:
         k = const.k
         i_v = const.i_v
@@ -503,6 +545,10 @@ def func_write_trace_row(ride: ti.template(), memo: ti.template(), const: ti.tem
         code = 0.0  # moving
         if ride.done == 1:
             code = 3.0 + ride.end
+        elif ride.steps == n_total:
+            code = 3.0 + END_TIMEOUT
+            if ride.end != END_NONE:
+                code = 3.0 + ride.end
         elif ride.phase == PH_WAITING:
             code = 2.0
         elif ride.v == 0.0:

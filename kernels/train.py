@@ -42,7 +42,9 @@ VP_MU, VP_CDA, VP_G, VP_V0, VP_S0, VP_BOOST, VP_BRAKE, VP_LIFT, VP_H, VP_MASS = 
 NVP = 10
 assert vvp_1d.dtype.n == NVP and vms_1d.dtype.n == MAX_CARS and vtk_1d.dtype.n == 6
 # run configuration
-CFG_DT, CFG_RHO, CFG_WAIT, CFG_INTEGRATOR, CFG_FRICTION, CFG_GMETHOD, CFG_CONTINUE = range(7)
+# CFG_TRACE_G: where the trace's g columns are taken, 0 at the track, 1 at the heartline
+(CFG_DT, CFG_RHO, CFG_WAIT, CFG_INTEGRATOR, CFG_FRICTION, CFG_GMETHOD, CFG_CONTINUE,
+ CFG_TRACE_G) = range(8)
 NCFG = 8
 INT_SEMI, INT_RK4, INT_EULER = 0, 1, 2
 # state
@@ -50,7 +52,10 @@ INT_SEMI, INT_RK4, INT_EULER = 0, 1, 2
  ST_ENDT, ST_DONE, ST_GVALID, ST_STSEG, ST_A, ST_GV0, ST_GL0, ST_GLO0, ST_E, ST_STEPS) = range(20)
 NST = 20
 PH_RUNNING, PH_ARRIVING, PH_WAITING, PH_DEPARTING = range(4)
-END_NONE, END_COMPLETED, END_STALLED, END_RAN_OFF, END_TIMEOUT = range(5)
+END_NONE, END_COMPLETED, END_STALLED, END_RAN_OFF, END_TIMEOUT, END_UNSTABLE = range(6)
+#: Speed (m/s) beyond which a state counts as exploded: the integrator is unstable at this
+#: step size (the variant ends as ``unstable``); ~3 times the speed of sound, far above any ride.
+SPEED_LIMIT = 1000.0
 # accumulators
 (AC_DIST, AC_VMAX, AC_VMIN, AC_GVMAX, AC_GVMIN, AC_GLAT, AC_GLONG, AC_AIR, AC_ELOST,
  AC_NRUN) = range(10)
@@ -305,17 +310,26 @@ def func_car_gforces(v: ti.f64, a_t: ti.f64, h: ti.f64, gravity: ti.f64, inv_g: 
 
 
 @ti.func
-def func_front_gforces(v: ti.f64, a_t: ti.f64, gravity: ti.f64, inv_g: ti.f64, row: ti.i32,
-                       w: ti.f64, track: ti.template()) -> vec3:
-    """The first car's ``(g_vert, g_lat, g_long)`` at the track (not the heartline), from its
-    row ``row`` and weight ``w`` (read again once per pass instead of a select per car in the
-    force loop; the same interpolation, the same bits)."""
+def func_front_gforces(v: ti.f64, a_t: ti.f64, h: ti.f64, gravity: ti.f64, inv_g: ti.f64,
+                       row: ti.i32, w: ti.f64, track: ti.template()) -> vec3:
+    """The first car's ``(g_vert, g_lat, g_long)`` ``h`` m above the track (the trace's g:
+    0 at the track, the heartline with ``CFG_TRACE_G``), from its row ``row`` and weight ``w``
+    (read again once per pass instead of a select per car in the force loop; the same
+    interpolation and formula as :func:`func_car_gforces`; at ``h = 0`` without the h terms,
+    which would add exact zeros)."""
     r0 = track.sc[row]
     lv = r0 + w * (track.sc[row + 1] - r0)
     v2 = v * v
-    return vec3((v2 * lv[SC_KU] + gravity * lv[SC_UY]) * inv_g,
-                (v2 * lv[SC_KB] + gravity * lv[SC_BY]) * inv_g,
-                (a_t + gravity * lv[SC_TY]) * inv_g)
+    g = vec3((v2 * lv[SC_KU] + gravity * lv[SC_UY]) * inv_g,
+             (v2 * lv[SC_KB] + gravity * lv[SC_BY]) * inv_g,
+             (a_t + gravity * lv[SC_TY]) * inv_g)
+    if h != 0.0:  # a branch, so that the track's g (the default) loads only its five scalars
+        g = vec3((v2 * (lv[SC_KU] + h * lv[SC_DDUU]) + gravity * lv[SC_UY]) * inv_g,
+                 (a_t * h * lv[SC_DUB] + v2 * (lv[SC_KB] + h * lv[SC_DDUB])
+                  + gravity * lv[SC_BY]) * inv_g,
+                 (a_t * (1.0 + h * lv[SC_DUT]) + v2 * h * lv[SC_DDUT]
+                  + gravity * lv[SC_TY]) * inv_g)
+    return g
 
 
 @ti.func
@@ -393,8 +407,8 @@ def func_eval(s: ti.f64, v: ti.f64, phase: ti.i32, a_t: ti.f64, i_v: ti.i32, k: 
         if ti.static(with_g):
             func_car_gforces(v, a_t, h, gravity, inv_g, lv, extremes)
     if ti.static(with_g):
-        g0 = func_front_gforces(v, a_t, gravity, inv_g, func_row(k, n_rows, ci[0]), cw[0],
-                                track)
+        g0 = func_front_gforces(v, a_t, h * cfg[CFG_TRACE_G], gravity, inv_g,
+                                func_row(k, n_rows, ci[0]), cw[0], track)
     forces.resist += 0.5 * cfg[CFG_RHO] * train.vpar[i_v][VP_CDA] * v * v
     return vec18(forces.drive, forces.resist, forces.static, forces.lift_vmin,
                  forces.n_station, b, forces.mass, forces.gravity, extremes.v_max,
@@ -517,7 +531,7 @@ def func_gforces_difference(s: ti.f64, v: ti.f64, i_v: ti.i32, k: ti.i32, track:
             use = 1
             if ti.static(slot == 1):
                 c_slot = MAX_CARS
-                hh = 0.0
+                hh = h * cfg[CFG_TRACE_G]
                 if c != 0:
                     use = 0
             if use == 1:

@@ -75,25 +75,20 @@ def build_inputs(args) -> tuple:
     from ..physics.simulation import MAX_CARS, SimParams, Train
     from ..resources import resolve_track
 
+    from ..physics.simulation import check_range
+
     if not 1 <= args.cars <= MAX_CARS:
         raise OptionError(f"--cars: expected 1..{MAX_CARS}, found {args.cars}")
-    _positive("car-mass", args.car_mass)
-    _positive("car-length", args.car_length)
-    _positive("gap", args.gap, allow_zero=True)
-    _positive("wheel-sets", args.wheel_sets)
-    _positive("dt", args.dt)
-    _positive("duration", args.duration)
+    # every number against its documented range (docs/physics.md, "Ranges"), before any work
+    for name in ("car_mass", "car_length", "gap", "wheel_sets", "dt", "duration", "rolling",
+                 "drag", "heartline", "boost_scale", "brake_scale", "lift_scale",
+                 "station_wait", "gravity", "initial_speed"):
+        check_range(name, getattr(args, name))
+    if args.initial_position is not None:
+        check_range("initial_position", args.initial_position)
     if args.dt > args.duration:
         raise OptionError(f"--dt: expected at most --duration ({args.duration:g} s), "
                           f"found {args.dt:g}")
-    for name in ("rolling", "drag", "heartline", "boost_scale", "brake_scale", "lift_scale",
-                 "station_wait"):
-        _positive(name.replace("_", "-"), getattr(args, name), allow_zero=True)
-    _positive("gravity", args.gravity)
-    if args.initial_position is not None:
-        _positive("initial-position", args.initial_position, allow_zero=True)
-    if not math.isfinite(args.initial_speed):
-        raise OptionError(f"--initial-speed: expected a finite number, found {args.initial_speed}")
     track = read_track(resolve_track(args.track))
     train = Train.uniform(args.cars, args.car_mass, args.car_length, args.gap, args.wheel_sets)
     params = SimParams(rolling=args.rolling, drag=args.drag, gravity=args.gravity,
@@ -103,7 +98,8 @@ def build_inputs(args) -> tuple:
                        duration=args.duration, integrator=args.integrator,
                        friction_model=args.friction_model, g_method=args.g_method,
                        station_wait=args.station_wait,
-                       trace_every=getattr(args, "trace_every", 0.01))
+                       trace_every=getattr(args, "trace_every", 0.01),
+                       trace_g=getattr(args, "trace_g", "track"))
     return track, train, params
 
 
@@ -133,11 +129,20 @@ def cmd_simulate(args) -> int:
     from .. import runtime
     from ..physics.simulation import simulate
 
+    from ..physics.simulation import check_range
+
+    check_range("trace_every", args.trace_every)
     track, train, params = build_inputs(args)
-    _positive("trace-every", args.trace_every)
     runtime.init(args.arch)
     res = simulate(track, train, params, trace=bool(args.trace))
     summary = res.summary(0)
+    if summary["end_state"] == "unstable":
+        import sys
+
+        print(f"tcoaster: warning: the {params.integrator} integrator became unstable at "
+              f"t = {summary['ride_time_s']:.6g} s (speed beyond the physical range); the "
+              f"summary covers the ride up to there; try a smaller --dt (now {params.dt:g} s)",
+              file=sys.stderr)
     if args.trace:
         write_trace_csv(args.trace, res.trace_rows(0))
     if args.json:
@@ -166,6 +171,9 @@ def register(subparsers, add_arch: Callable[[argparse.ArgumentParser], None]) ->
                    help="write t,s,v,a,x,y,z,g_vert,g_lat,g_long,energy,segment,behavior,state")
     p.add_argument("--trace-every", type=float, default=0.01,
                    help="seconds between trace rows (default 0.01)")
+    p.add_argument("--trace-g", choices=["track", "heartline"], default="heartline",
+                   help="where the trace's g columns are taken on the first car (default "
+                        "heartline, the summary's place)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     add_arch(p)
     p.set_defaults(func=cmd_simulate)

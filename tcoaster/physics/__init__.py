@@ -10,9 +10,9 @@
 from __future__ import annotations
 
 from .simulation import (END_STATES, FRICTION_MODELS, G_METHODS, INTEGRATORS, MAX_CARS,
-                         SUMMARY_KEYS, TRACE_COLUMNS, TRACE_STATES, VARIANT_FIELDS, Car, Results,
-                         SimParams, Train, Variants, simulate)
+                         SUMMARY_KEYS, TRACE_COLUMNS, TRACE_G, TRACE_STATES, VARIANT_FIELDS,
+                         Car, Results, SimParams, Train, Variants, simulate)
 
 __all__ = ["END_STATES", "FRICTION_MODELS", "G_METHODS", "INTEGRATORS", "MAX_CARS",
-           "SUMMARY_KEYS", "TRACE_COLUMNS", "TRACE_STATES", "VARIANT_FIELDS", "Car", "Results",
-           "SimParams", "Train", "Variants", "simulate"]
+           "SUMMARY_KEYS", "TRACE_COLUMNS", "TRACE_STATES", "TRACE_G", "VARIANT_FIELDS", "Car",
+           "Results", "SimParams", "Train", "Variants", "simulate"]

@@ -18,8 +18,13 @@ from ..geometry.table import TrackTable
 STATION_IDS = (4, 5)
 #: Bisection steps of the chord solve (the bracket shrinks by 2^-40 of a car length).
 CHORD_BISECTIONS = 40
-#: Box-filter width (m) of the roll rate and its derivative in the heartline g-forces.
+#: Box-filter width (m) of the roll rate and its derivative in the heartline g-forces, on a
+#: track with linear roll (roll-rate jumps at its key points).
 FRAME_SMOOTHING_M = 1.0
+#: The same on a track with ``rollInterpolation smooth`` (a continuous roll rate): three
+#: samples at 5 cm, enough to remove the sampling noise of the differentiated up vectors, so
+#: that the heartline g match the exact kinematics of ``p + h u`` (docs/physics.md).
+SMOOTH_ROLL_SMOOTHING_M = 0.1
 
 
 @dataclass(frozen=True)
@@ -239,6 +244,15 @@ def _smooth(a: np.ndarray, ds: float, closed: bool, width: float) -> np.ndarray:
     return a[idx].mean(axis=1)
 
 
+def frame_smoothing(track, smoothing: float = FRAME_SMOOTHING_M) -> float:
+    """The roll-rate smoothing width (m) of ``track`` in the heartline terms: ``smoothing``
+    with linear roll, at most :data:`SMOOTH_ROLL_SMOOTHING_M` with ``rollInterpolation
+    smooth`` (:func:`prepare`; ``docs/physics.md``, "G-forces")."""
+    if getattr(track, "roll_interpolation", "linear") == "smooth":
+        return min(smoothing, SMOOTH_ROLL_SMOOTHING_M)
+    return smoothing
+
+
 def heartline_terms(ku: np.ndarray, kb: np.ndarray, tau: np.ndarray, ds: float, closed: bool,
                     width: float = FRAME_SMOOTHING_M) -> list[np.ndarray]:
     """Frame projections of ``u' = du/ds`` and ``u'' = d2u/ds2`` for the heartline, ``[5][S]``.
@@ -270,7 +284,8 @@ def prepare(table: TrackTable, car_lengths: np.ndarray,
     """Kernel-ready geometry of every track of ``table`` for the given distinct car lengths.
 
     ``smoothing`` (m) is the averaging window of the roll rate in the heartline terms
-    (:func:`heartline_terms`); 0 turns it off.
+    (:func:`heartline_terms`) of tracks with linear roll; tracks with
+    ``rollInterpolation smooth`` use at most :data:`SMOOTH_ROLL_SMOOTHING_M`; 0 turns it off.
 
     Returns a dict with ``geo[K,S,12]``, ``sc[K,S,11]``, ``samp_seg[K,S]`` (int32),
     ``back[K,n_lengths,S]``, ``tk[K,6]``, ``seg_start[K,G+1]``, ``seg_beh[K,G]`` (int32),
@@ -297,8 +312,9 @@ def prepare(table: TrackTable, car_lengths: np.ndarray,
         kap = table.curvature[k, :n]
         ku = (kap * u).sum(-1)
         kb = (kap * b).sum(-1)
+        width = frame_smoothing(table.tracks[k], smoothing)
         cols = [table.position[k, :n, 1], t[:, 1], ku, kb, u[:, 1], b[:, 1],
-                *heartline_terms(ku, kb, (du_raw * b).sum(-1), ds, closed, smoothing)]
+                *heartline_terms(ku, kb, (du_raw * b).sum(-1), ds, closed, width)]
         sc[k, :n] = np.stack(cols, axis=-1)
         for j, cl in enumerate(car_lengths):
             back[k, j, :n] = chord_back_offsets(geo[k, :n], ds, float(table.length[k]), closed,

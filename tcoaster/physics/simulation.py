@@ -27,13 +27,46 @@ MAX_CARS = 16
 INTEGRATORS = ("semi-implicit", "rk4", "euler")
 FRICTION_MODELS = ("dynamic", "thesis")
 G_METHODS = ("analytic", "difference")
-END_STATES = ("running", "completed", "stalled", "ran_off_end", "timeout")
+#: Where the trace's g columns are taken on the first car: at the track, or at the heartline.
+TRACE_G = ("track", "heartline")
+END_STATES = ("running", "completed", "stalled", "ran_off_end", "timeout", "unstable")
 TRACE_STATES = ("moving", "stopped", "waiting") + END_STATES
 TRACE_COLUMNS = ("t", "s", "v", "a", "x", "y", "z", "g_vert", "g_lat", "g_long", "energy",
                  "segment", "behavior", "state")
 SUMMARY_KEYS = ("end_state", "ride_time_s", "distance_m", "max_speed_mps", "min_speed_mps",
                 "max_g_vert", "min_g_vert", "max_abs_g_lat", "max_abs_g_long", "airtime_s",
                 "energy_lost_j")
+#: The documented physical range (inclusive) of every number of a run: name -> (low, high,
+#: unit). Values outside are refused with a one-line :class:`~tcoaster.errors.OptionError`
+#: naming the option (``docs/physics.md``, "Ranges").
+RANGES = {
+    "car_mass": (1e-3, 1e6, "kg"), "car_length": (0.1, 50.0, "m"), "gap": (0.0, 50.0, "m"),
+    "wheel_sets": (0.1, 16.0, ""), "rolling": (0.0, 2.0, ""), "drag": (0.0, 100.0, "m^2"),
+    "gravity": (0.1, 100.0, "m/s^2"), "initial_speed": (-200.0, 200.0, "m/s"),
+    "initial_position": (0.0, 1e7, "m"), "boost_scale": (0.0, 100.0, ""),
+    "brake_scale": (0.0, 100.0, ""), "lift_scale": (0.0, 100.0, ""),
+    "heartline": (0.0, 5.0, "m"), "dt": (1e-5, 0.05, "s"), "duration": (1e-5, 1e7, "s"),
+    "trace_every": (1e-5, 1e7, "s"), "air_density": (0.0, 100.0, "kg/m^3"),
+    "station_wait": (0.0, 1e6, "s"), "chunk_seconds": (1e-5, 1e5, "s"),
+}
+#: Most trace rows of one run (variants x rows; 14 float64 each: 2.2 GB).
+MAX_TRACE_ROWS = 20_000_000
+
+
+def check_range(name: str, value, option: str | None = None) -> None:
+    """Raise :class:`~tcoaster.errors.OptionError` unless every ``value`` (a number or an
+    array) is finite and within :data:`RANGES` ``[name]``; the message names ``option``
+    (default ``--name-with-dashes``)."""
+    lo, hi, unit = RANGES[name]
+    arr = np.asarray(value, dtype=np.float64)
+    bad = ~(np.isfinite(arr) & (arr >= lo) & (arr <= hi))
+    if bad.any():
+        found = float(arr[bad].flat[0]) if arr.ndim else float(arr)
+        label = option or "--" + name.replace("_", "-")
+        raise OptionError(f"{label}: expected a number in {lo:g}..{hi:g}"
+                          f"{' ' + unit if unit else ''}, found {found:g}")
+
+
 #: Names of the per-variant parameters (:class:`Variants` fields, CLI option names with '-').
 VARIANT_FIELDS = ("car_mass", "n_cars", "rolling", "drag", "gravity", "initial_speed",
                   "initial_position", "boost_scale", "brake_scale", "lift_scale", "heartline")
@@ -66,14 +99,11 @@ class Car:
     wheel_sets: float = 1.0
 
     def __post_init__(self) -> None:
-        for name in ("mass", "length", "gap", "wheel_sets"):
+        for name, key in (("mass", "car_mass"), ("length", "car_length"), ("gap", "gap"),
+                          ("wheel_sets", "wheel_sets")):
             value = float(getattr(self, name))
-            _check(math.isfinite(value), f"car {name}: expected a finite number, found {value}")
+            check_range(key, value)
             object.__setattr__(self, name, value)
-        _check(self.mass > 0, f"car mass: expected > 0 kg, found {self.mass}")
-        _check(self.length > 0, f"car length: expected > 0 m, found {self.length}")
-        _check(self.gap >= 0, f"car gap: expected >= 0 m, found {self.gap}")
-        _check(self.wheel_sets > 0, f"wheel sets: expected > 0, found {self.wheel_sets}")
 
 
 @dataclass(frozen=True)
@@ -119,8 +149,9 @@ class SimParams:
     ``friction_model`` (dynamic | thesis), ``g_method`` (analytic | difference),
     ``air_density`` (kg/m^3), ``station_wait`` (s), ``continue_after_end`` (keep simulating
     after completed/stalled; the first end state is reported), ``chunk_seconds`` (simulated
-    seconds per kernel launch), ``trace_every`` (s between trace rows), ``ds`` (sample spacing
-    when a Track is given).
+    seconds per kernel launch), ``trace_every`` (s between trace rows), ``trace_g`` (where the
+    trace's g columns are taken on the first car: ``track`` or ``heartline``), ``ds`` (sample
+    spacing when a Track is given). Every number has a range (:data:`RANGES`).
     """
 
     rolling: float = 0.015
@@ -142,6 +173,7 @@ class SimParams:
     continue_after_end: bool = False
     chunk_seconds: float = 2.0
     trace_every: float = 0.01
+    trace_g: str = "track"
     ds: float = 0.05
 
     def __post_init__(self) -> None:
@@ -151,23 +183,18 @@ class SimParams:
         _check(self.friction_model in FRICTION_MODELS,
                f"--friction-model: expected one of {', '.join(FRICTION_MODELS)}, found "
                f"{self.friction_model!r}")
+        _check(self.trace_g in TRACE_G,
+               f"--trace-g: expected one of {', '.join(TRACE_G)}, found {self.trace_g!r}")
         _check(self.g_method in G_METHODS,
                f"g_method: expected one of {', '.join(G_METHODS)}, found {self.g_method!r}")
-        for name in ("dt", "duration", "chunk_seconds", "trace_every", "gravity"):
-            value = float(getattr(self, name))
-            _check(math.isfinite(value) and value > 0,
-                   f"--{name.replace('_', '-')}: expected a number > 0, found {value}")
-        for name in ("rolling", "drag", "air_density", "station_wait", "boost_scale",
-                     "brake_scale", "lift_scale", "heartline"):
-            value = float(getattr(self, name))
-            _check(math.isfinite(value) and value >= 0,
-                   f"--{name.replace('_', '-')}: expected a number >= 0, found {value}")
-        _check(math.isfinite(self.initial_speed),
-               f"--initial-speed: expected a finite number, found {self.initial_speed}")
+        for name in ("dt", "duration", "chunk_seconds", "trace_every", "gravity", "rolling",
+                     "drag", "air_density", "station_wait", "boost_scale", "brake_scale",
+                     "lift_scale", "heartline", "initial_speed"):
+            check_range(name, getattr(self, name))
         if self.initial_position is not None:
-            _check(math.isfinite(self.initial_position) and self.initial_position >= 0,
-                   f"--initial-position: expected a number >= 0, found "
-                   f"{self.initial_position}")
+            check_range("initial_position", self.initial_position)
+        _check(self.dt <= self.duration, f"--dt: expected at most --duration "
+               f"({self.duration:g} s), found {self.dt:g}")
 
 
 @dataclass
@@ -386,7 +413,7 @@ def variant_arrays(table: TrackTable, train: Train, params: SimParams,
     mass[:, :len(train.cars)] = [c.mass for c in train.cars]
     if variants.car_mass is not None:
         cm = col("car_mass", 0.0)
-        _check(bool((cm > 0).all()), f"--car-mass: expected > 0 kg, found {cm[cm <= 0][:1]}")
+        check_range("car_mass", cm)
         mass[:, :len(train.cars)] = cm[:, None]
     vpar = np.zeros((n, kp.NVP))
     names = {"rolling": kp.VP_MU, "drag": kp.VP_CDA, "gravity": kp.VP_G,
@@ -394,14 +421,11 @@ def variant_arrays(table: TrackTable, train: Train, params: SimParams,
              "brake_scale": kp.VP_BRAKE, "lift_scale": kp.VP_LIFT, "heartline": kp.VP_H}
     for name, j in names.items():
         vpar[:, j] = col(name, getattr(params, name))
-        if name != "initial_speed":
-            bad = vpar[vpar[:, j] < 0, j]
-            _check(bad.size == 0, f"--{name.replace('_', '-')}: expected >= 0, found {bad[:1]}")
-    _check(bool((vpar[:, kp.VP_G] > 0).all()), "--gravity: expected > 0")
+        check_range(name, vpar[:, j])
     default_s0 = [table.tracks[k].initial_train_position for k in tidx] \
         if params.initial_position is None else params.initial_position
     vpar[:, kp.VP_S0] = col("initial_position", default_s0)
-    _check(bool((vpar[:, kp.VP_S0] >= 0).all()), "--initial-position: expected >= 0")
+    check_range("initial_position", vpar[:, kp.VP_S0])
     ncar_i = ncar.astype(np.int32)
     # On an open track the whole train must start on it: front <= length, back >= 0 (the
     # chord-placed train spans at least its cars' lengths plus gaps in arc length).
@@ -474,6 +498,7 @@ def config_array(params: SimParams) -> np.ndarray:
     cfg[kp.CFG_FRICTION] = FRICTION_MODELS.index(params.friction_model)
     cfg[kp.CFG_GMETHOD] = G_METHODS.index(params.g_method)
     cfg[kp.CFG_CONTINUE] = float(params.continue_after_end)
+    cfg[kp.CFG_TRACE_G] = TRACE_G.index(params.trace_g)
     return cfg
 
 
@@ -518,6 +543,8 @@ class Run:
     ``track``, ``variants`` and ``carry`` are the kernel's argument groups; ``cfg[8]`` the run
     configuration (``CFG_*``, :func:`config_array`); ``n_total`` the steps of the whole run,
     ``every`` the steps between trace rows (0: no trace), ``chunk`` the steps per launch.
+    The trace has ``ceil(n_total / every)`` rows: row ``r`` holds step ``(r + 1) every``, or
+    the step in ``(r every, (r + 1) every)`` where the variant ended.
     """
 
     track: TrackArrays
@@ -558,9 +585,7 @@ def setup(track_or_table, train: Train | None = None, params: SimParams | None =
     _check(n < kt.ROW_MASK, f"variants: {n} exceed the kernel's {kt.ROW_MASK} per run")
     n_total = max(1, int(round(params.duration / params.dt)))
     every = max(1, int(round(params.trace_every / params.dt))) if trace else 0
-    chunk = max(1, int(round(params.chunk_seconds / params.dt)))
-    if every:
-        chunk = max(every, chunk // every * every)
+    chunk = min(max(1, int(round(params.chunk_seconds / params.dt))), 1 << 30)  # i32 loop
     return Run(track, var, config_array(params), carry, n_total, every, chunk)
 
 
@@ -573,9 +598,12 @@ def finish(run: Run, trace: np.ndarray | None) -> Results:
     ride = np.where(end == kp.END_NONE, st[:, kp.ST_T], st[:, kp.ST_ENDT])
     end = np.where(end == kp.END_NONE, kp.END_TIMEOUT, end).astype(np.int8)
     vmin = np.where(ac[:, kp.AC_NRUN] > 0, ac[:, kp.AC_VMIN], np.nan)
+    # no g sample (ran off or unstable in the first step): no measurement, NaN (JSON null)
+    gmax = np.where(np.isfinite(ac[:, kp.AC_GVMAX]), ac[:, kp.AC_GVMAX], np.nan)
+    gmin = np.where(np.isfinite(ac[:, kp.AC_GVMIN]), ac[:, kp.AC_GVMIN], np.nan)
     return Results(end_state=end, ride_time_s=ride, distance_m=ac[:, kp.AC_DIST].copy(),
                    max_speed_mps=ac[:, kp.AC_VMAX].copy(), min_speed_mps=vmin,
-                   max_g_vert=ac[:, kp.AC_GVMAX].copy(), min_g_vert=ac[:, kp.AC_GVMIN].copy(),
+                   max_g_vert=gmax, min_g_vert=gmin,
                    max_abs_g_lat=ac[:, kp.AC_GLAT].copy(),
                    max_abs_g_long=ac[:, kp.AC_GLONG].copy(), airtime_s=ac[:, kp.AC_AIR].copy(),
                    energy_lost_j=ac[:, kp.AC_ELOST].copy(),
@@ -620,21 +648,43 @@ def simulate(track_or_table, train: Train | None = None, params: SimParams | Non
 
     run = setup(track_or_table, train, params, variants, duration, dt, trace)
     n = run.variants.n_variants
-    rows = run.chunk // run.every if run.every else 1
-    chunks = []
+    every = run.every
+    rows = run.chunk // every + 2 if every else 1  # trace rows one launch can write
+    chunks: list[tuple[int, np.ndarray]] = []
     dummy = np.zeros((1, 1, kp.NTR))
     step = 0
     while step < run.n_total:
-        buf = np.full((n, rows, kp.NTR), np.nan) if run.every else dummy
-        row0 = step // run.every if run.every else 0
+        row0 = step // every if every else 0
+        _check(not every or n * (row0 + rows) <= MAX_TRACE_ROWS + n * rows,
+               f"--trace-every: the trace of {n} variants exceeds {MAX_TRACE_ROWS} rows at "
+               f"t = {step * run.cfg[kp.CFG_DT]:g} s; trace fewer variants, a shorter "
+               "--duration or a larger --trace-every")
+        buf = np.full((n, rows, kp.NTR), np.nan) if every else dummy
         kp.kernel_simulate(*run.track.args(), *run.variants.args(), run.cfg, run.chunk,
-                           run.n_total, run.every, row0, *run.carry.args(), buf)
+                           run.n_total, every, row0, *run.carry.args(), buf)
         step += run.chunk
-        if run.every:
-            chunks.append(buf)
+        if every:
+            chunks.append((row0, buf))
         if progress is not None:
             progress(min(1.0, step / run.n_total))
         if (run.carry.state[:, kp.ST_DONE] > 0.5).all():
             break
-    tr = np.concatenate(chunks, axis=1) if chunks else None
-    return finish(run, tr)
+    return finish(run, _merge_trace(chunks, n) if every else None)
+
+
+def _merge_trace(chunks: list, n: int) -> np.ndarray:
+    """The run's trace ``[n, rows, NTR]`` from each launch's ``(row0, buffer)``, up to the last
+    row written (a row is written by exactly one launch; the others leave it NaN)."""
+    from ..kernels import physics as kp
+
+    last = -1
+    for row0, buf in chunks:
+        written = np.nonzero(~np.isnan(buf[:, :, 0]).all(axis=0))[0]
+        if written.size:
+            last = max(last, row0 + int(written[-1]))
+    out = np.full((n, last + 1, kp.NTR), np.nan)
+    for row0, buf in chunks:
+        part = buf[:, :max(0, min(buf.shape[1], last + 1 - row0))]
+        view = out[:, row0:row0 + part.shape[1]]
+        np.copyto(view, part, where=~np.isnan(part[:, :, :1]))
+    return out

@@ -189,9 +189,12 @@ class _Model:
                 uy, by, ty = self.sc(i, w, kp.SC_UY), self.sc(i, w, kp.SC_BY), \
                     self.sc(i, w, kp.SC_TY)
                 v2 = v * v
-                gvt = (v2 * ku + grav * uy) / grav
-                glt = (v2 * kb + grav * by) / grav
-                glot = (a_t + grav * ty) / grav
+                hf = h * self.cfg[kp.CFG_TRACE_G]  # the trace's g: track or heartline
+                gvt = (v2 * (ku + hf * self.sc(i, w, kp.SC_DDUU)) + grav * uy) / grav
+                glt = (a_t * hf * self.sc(i, w, kp.SC_DUB)
+                       + v2 * (kb + hf * self.sc(i, w, kp.SC_DDUB)) + grav * by) / grav
+                glot = (a_t * (1.0 + hf * self.sc(i, w, kp.SC_DUT))
+                        + v2 * hf * self.sc(i, w, kp.SC_DDUT) + grav * ty) / grav
                 gv = (v2 * (ku + h * self.sc(i, w, kp.SC_DDUU)) + grav * uy) / grav
                 gl = (a_t * h * self.sc(i, w, kp.SC_DUB)
                       + v2 * (kb + h * self.sc(i, w, kp.SC_DDUB)) + grav * by) / grav
@@ -201,7 +204,7 @@ class _Model:
                 p_track = np.stack([self.hermite(i, w, geo, q, 3 + q) for q in range(3)], -1)
                 p_up = np.stack([self.hermite(i, w, geo, 6 + q, 9 + q) for q in range(3)], -1)
                 out = []
-                for slot, hh in ((c, h), (kp.MAX_CARS, np.zeros_like(h))):
+                for slot, hh in ((c, h), (kp.MAX_CARS, h * self.cfg[kp.CFG_TRACE_G])):
                     use = on if slot == c else (on & (c == 0))
                     pnt = p_track + hh[:, None] * p_up
                     vh = (pnt - gst[:, slot, 0:3]) / dt
@@ -292,6 +295,14 @@ def _wait_in_station(model: _Model, step: _Step, cfg: np.ndarray) -> None:
     step.constrained |= waiting
 
 
+def _damping(model: _Model, v):
+    """The linearly implicit drag's factor ``1 / (1 + dt rho CdA |v| / M)``
+    (``func_integrate``)."""
+    drag_c = model.dt * model.cfg[kp.CFG_RHO] * model.vp[:, kp.VP_CDA] * \
+        (1.0 / model.vp[:, kp.VP_MASS])
+    return 1.0 / (1.0 + drag_c * np.abs(v))
+
+
 def _integrator_step(model: _Model, s, v, a0, phase, integ: int):
     """``(s1, v1)`` after one step of the run's integrator (``func_integrator_step``)."""
     dt = model.dt
@@ -304,9 +315,10 @@ def _integrator_step(model: _Model, s, v, a0, phase, integ: int):
         a4 = model.accel(model.eval(s + dt * v3, v4, phase), v4)
         return s + dt / 6.0 * (v + 2.0 * v2 + 2.0 * v3 + v4), \
             v + dt / 6.0 * (a0 + 2.0 * a2 + 2.0 * a3 + a4)
+    damp = _damping(model, v)
     if integ == kp.INT_EULER:
-        return s + dt * v, v + dt * a0
-    v1 = v + dt * a0
+        return s + dt * v, v + dt * a0 * damp
+    v1 = v + dt * a0 * damp
     return s + dt * v1, v1
 
 
@@ -332,10 +344,21 @@ def _integrate(model: _Model, run: Run, step: _Step, integ: int) -> None:
     a0 = model.accel(ev0, v_old)
     s1, v1 = _integrator_step(model, s, v_old, a0, phase, integ)
     s1, v1 = _stop_at_turn(model, s, v_old, a0, s1, v1, phase)
-    moving = step.active & ~step.waiting
-    run.carry.acc[:, kp.AC_ELOST] += np.where(moving, ev0[1] * np.abs(s1 - s), 0.0)
-    step.s = np.where(step.waiting, s, s1)
-    step.v = np.where(step.waiting, 0.0, v1)
+    damp = _damping(model, v_old)
+    f_res = ev0[1] if integ == kp.INT_RK4 else \
+        np.maximum(ev0[1] * damp + np.sign(v_old) * ev0[0] * (1.0 - damp), 0.0)
+    path = np.abs(s1 - s)
+    if integ != kp.INT_RK4:
+        stop = (v1 == 0.0) & (v_old != 0.0)
+        path = np.where(stop, path, 0.5 * (np.abs(v_old) + np.abs(v1)) * model.dt)
+    stable = np.abs(v1) <= kp.SPEED_LIMIT
+    unstable = ~step.waiting & ~stable
+    step.event = np.where(unstable, kp.END_UNSTABLE, step.event)
+    moving = step.active & ~step.waiting & stable
+    with np.errstate(invalid="ignore", over="ignore"):
+        run.carry.acc[:, kp.AC_ELOST] += np.where(moving, f_res * path, 0.0)
+    step.s = np.where(step.waiting | unstable, s, s1)
+    step.v = np.where(step.waiting, 0.0, np.where(unstable, v_old, v1))
 
 
 def _station(model: _Model, step: _Step, norm: np.ndarray, ev1) -> None:
@@ -373,9 +396,10 @@ def _constrain(model: _Model, step: _Step, st: np.ndarray) -> None:
     an open track, lifts, stations, a completed lap, a stall (``func_constrain``)."""
     ev1 = model.eval(step.s, step.v, step.phase)
     closed, length = model.closed, model.length
-    off = ~step.waiting & (closed < 0.5) & ((step.s > length) | (ev1[5] < 0.0))
+    unstable = step.event == kp.END_UNSTABLE
+    off = ~step.waiting & ~unstable & (closed < 0.5) & ((step.s > length) | (ev1[5] < 0.0))
     step.event = np.where(off, kp.END_RAN_OFF, step.event)
-    norm = ~step.waiting & ~off
+    norm = ~step.waiting & ~off & ~unstable
     lift = norm & (ev1[3] >= 0.0) & (step.v < ev1[3])
     step.v = np.where(lift, ev1[3], step.v)
     step.constrained |= lift
@@ -391,9 +415,10 @@ def _count_step(model: _Model, run: Run, step: _Step) -> None:
     """The step's tangential acceleration, distance and speed extremes (``func_count_step``)."""
     ac, a = run.carry.acc, step.active
     step.a_t = np.where(step.constrained, 0.0, (step.v - step.v_old) / model.dt)
-    ac[:, kp.AC_DIST] += np.where(a, np.abs(step.s - step.s_old), 0.0)
-    ac[:, kp.AC_VMAX] = np.where(a, np.maximum(ac[:, kp.AC_VMAX], np.abs(step.v)),
-                                 ac[:, kp.AC_VMAX])
+    ds = np.abs(step.s - step.s_old)
+    ac[:, kp.AC_DIST] += np.where(a, ds, 0.0)
+    speed = np.maximum(np.abs(step.v), ds * (1.0 / model.dt))  # and the step's mean speed
+    ac[:, kp.AC_VMAX] = np.where(a, np.maximum(ac[:, kp.AC_VMAX], speed), ac[:, kp.AC_VMAX])
     run_ok = a & (step.new_phase == kp.PH_RUNNING)
     ac[:, kp.AC_VMIN] = np.where(run_ok, np.minimum(ac[:, kp.AC_VMIN], np.abs(step.v)),
                                  ac[:, kp.AC_VMIN])
@@ -406,7 +431,7 @@ def _step_gforces(model: _Model, run: Run, step: _Step) -> None:
     st, ac, gst, dt = run.carry.state, run.carry.acc, run.carry.gst, model.dt
     gst_before = gst.copy()
     gf = model.gforces(step.s, step.v, step.a_t, gst, st[:, kp.ST_GVALID])
-    gact = step.active & (step.event != kp.END_RAN_OFF)
+    gact = step.active & (step.event != kp.END_RAN_OFF) & (step.event != kp.END_UNSTABLE)
     if gst.shape[0] == len(step.s):
         gst[~gact] = gst_before[~gact]
     ok = gact & (gf[9] > 0.5)
@@ -428,11 +453,13 @@ def _end_run(model: _Model, run: Run, step: _Step, steps: np.ndarray) -> None:
     (``func_end_run``)."""
     st, cfg, a, event = run.carry.state, run.cfg, step.active, step.event
     endst = st[:, kp.ST_END]
-    first = a & (event != kp.END_NONE) & (endst == kp.END_NONE)
+    first = a & (event != kp.END_NONE) & ((endst == kp.END_NONE) |
+                                          (event == kp.END_UNSTABLE))
     st[:, kp.ST_ENDT] = np.where(first, steps * model.dt, st[:, kp.ST_ENDT])
     st[:, kp.ST_END] = np.where(first, event, endst)
     stop_run = a & (event != kp.END_NONE) & ((cfg[kp.CFG_CONTINUE] < 0.5) |
-                                             (event == kp.END_RAN_OFF))
+                                             (event == kp.END_RAN_OFF) |
+                                             (event == kp.END_UNSTABLE))
     st[:, kp.ST_DONE] = np.where(stop_run, 1.0, st[:, kp.ST_DONE])
 
 
@@ -472,23 +499,29 @@ def _steps(model: _Model, run: Run, n_steps: int, trace_rows: list | None) -> No
 
 def _trace_row(model: _Model, run: Run, active: np.ndarray) -> np.ndarray:
     """The trace row of every active variant whose step count is a multiple of the trace
-    interval, NaN elsewhere (``func_write_trace_row``)."""
+    interval, that ended in this step or reached the run's last step, NaN elsewhere
+    (``func_write_trace_row``), and its row index ``ceil(steps / every) - 1`` (-1: none)."""
     st = run.carry.state
     steps = st[:, kp.ST_STEPS]
-    write = active & (steps % run.every == 0)
+    last = steps == run.n_total
+    write = active & ((steps % run.every == 0) | (st[:, kp.ST_DONE] > 0.5) | last)
     row = np.full((len(steps), kp.NTR), np.nan)
     s, v = st[:, kp.ST_S], st[:, kp.ST_V]
     sw, i, w = model.locate(s)
     g = model.segment(i, sw)
     pos = np.stack([model.hermite(i, w, model.track.geo, q, 3 + q) for q in range(3)], -1)
+    ended = np.where(st[:, kp.ST_END] == kp.END_NONE, kp.END_TIMEOUT, st[:, kp.ST_END])
     code = np.where(st[:, kp.ST_DONE] > 0.5, 3.0 + st[:, kp.ST_END],
-                    np.where(st[:, kp.ST_PHASE] == kp.PH_WAITING, 2.0,
-                             np.where(v == 0.0, 1.0, 0.0)))
+                    np.where(last, 3.0 + ended,
+                             np.where(st[:, kp.ST_PHASE] == kp.PH_WAITING, 2.0,
+                                      np.where(v == 0.0, 1.0, 0.0))))
     cols = [steps * model.dt, sw, v, st[:, kp.ST_A], pos[:, 0], pos[:, 1], pos[:, 2],
             st[:, kp.ST_GV0], st[:, kp.ST_GL0], st[:, kp.ST_GLO0], st[:, kp.ST_E], g,
             model.track.seg_beh[model.k, g], code]
     row[write] = np.stack(cols, -1)[write]
-    return row
+    n_steps = steps.astype(np.int64)
+    slot = np.where(write, (n_steps + run.every - 1) // run.every - 1, -1)
+    return slot, row
 
 
 def simulate_numpy(track_or_table, train=None, params=None, variants=None, duration=None,
@@ -508,9 +541,11 @@ def simulate_numpy(track_or_table, train=None, params=None, variants=None, durat
         if (run.carry.state[:, kp.ST_DONE] > 0.5).all():
             break
     tr = None
-    if rows is not None:
+    if rows is not None:  # row ceil(steps / every) - 1, as the kernel's
         n_variants = run.variants.n_variants
-        stacked = np.stack(rows, axis=1) if rows else np.zeros((n_variants, 0, kp.NTR))
-        keep = ~np.isnan(stacked[:, :, 0]).all(axis=0)
-        tr = stacked[:, keep]
+        n_rows = int(max((slot.max() for slot, _ in rows), default=-1)) + 1
+        tr = np.full((n_variants, n_rows, kp.NTR), np.nan)
+        for slot, r in rows:
+            ok = slot >= 0
+            tr[np.nonzero(ok)[0], slot[ok]] = r[ok]
     return finish(run, tr)

@@ -145,6 +145,16 @@ class _Scalar:
         return gv_max, gv_min, gl_max, glo_max, neg
 
 
+def _resist_work(ev0, s, v, s1, v1, damp, integ, dt_) -> float:
+    """The work (J) of the resisting forces over one step (``func_integrate``)."""
+    if integ == kp.INT_RK4:
+        return ev0[1] * abs(s1 - s)
+    sign = math.copysign(1.0, v) if v != 0.0 else 0.0
+    f_res = max(ev0[1] * damp + sign * ev0[0] * (1.0 - damp), 0.0)
+    stopped = v1 == 0.0 and v != 0.0
+    return f_res * (abs(s1 - s) if stopped else 0.5 * (abs(v) + abs(v1)) * dt_)
+
+
 def simulate_python(track_or_table, train=None, params=None, variants=None, duration=None,
                     dt=None) -> Results:
     """Plain-Python loop over the time steps of one variant (the benchmark's slow baseline).
@@ -164,6 +174,7 @@ def simulate_python(track_or_table, train=None, params=None, variants=None, dura
     cfg = m.cfg
     dt_ = cfg[kp.CFG_DT]
     integ = int(cfg[kp.CFG_INTEGRATOR])
+    drag_c = dt_ * cfg[kp.CFG_RHO] * m.vp[kp.VP_CDA] * (1.0 / m.vp[kp.VP_MASS])
     s, v, phase = st[kp.ST_S], st[kp.ST_V], int(st[kp.ST_PHASE])
     timer, target, left, ndisp = st[kp.ST_TIMER], st[kp.ST_TARGET], st[kp.ST_LEFT], \
         st[kp.ST_NDISP]
@@ -178,6 +189,7 @@ def simulate_python(track_or_table, train=None, params=None, variants=None, dura
         else:
             ev0 = m.eval(s, v, phase)
             a0 = m.accel(ev0, v)
+            damp = 1.0 / (1.0 + drag_c * abs(v))  # the linearly implicit drag
             if integ == kp.INT_RK4:
                 v2 = v + 0.5 * dt_ * a0
                 a2 = m.accel(m.eval(s + 0.5 * dt_ * v, v2, phase), v2)
@@ -188,19 +200,25 @@ def simulate_python(track_or_table, train=None, params=None, variants=None, dura
                 v1 = v + dt_ / 6.0 * (a0 + 2.0 * a2 + 2.0 * a3 + a4)
                 s1 = s + dt_ / 6.0 * (v + 2.0 * v2 + 2.0 * v3 + v4)
             elif integ == kp.INT_EULER:
-                v1, s1 = v + dt_ * a0, s + dt_ * v
+                v1, s1 = v + dt_ * a0 * damp, s + dt_ * v
             else:
-                v1 = v + dt_ * a0
+                v1 = v + dt_ * a0 * damp
                 s1 = s + dt_ * v1
             if v != 0.0 and (v1 == 0.0 or (v1 > 0.0) != (v > 0.0)):
                 evs = m.eval(s1, 0.0, phase)
                 if abs(evs[0]) <= evs[2]:
                     tau = min(dt_, abs(v / a0)) if a0 != 0.0 else dt_
                     s1, v1 = s + 0.5 * v * tau, 0.0
-            ac[kp.AC_ELOST] += ev0[1] * abs(s1 - s)
+            if not abs(v1) <= kp.SPEED_LIMIT:
+                event = kp.END_UNSTABLE
+                s1, v1 = s, v
+            else:
+                ac[kp.AC_ELOST] += _resist_work(ev0, s, v, s1, v1, damp, integ, dt_)
             s, v = s1, v1
             ev1 = m.eval(s, v, phase)
-            if m.closed < 0.5 and (s > m.length or ev1[5] < 0.0):
+            if event == kp.END_UNSTABLE:
+                pass
+            elif m.closed < 0.5 and (s > m.length or ev1[5] < 0.0):
                 event = kp.END_RAN_OFF
             else:
                 if ev1[3] >= 0.0 and v < ev1[3]:
@@ -230,11 +248,11 @@ def simulate_python(track_or_table, train=None, params=None, variants=None, dura
         steps += 1
         a_t = 0.0 if constrained else (v - v_old) / dt_
         ac[kp.AC_DIST] += abs(s - s_old)
-        ac[kp.AC_VMAX] = max(ac[kp.AC_VMAX], abs(v))
+        ac[kp.AC_VMAX] = max(ac[kp.AC_VMAX], abs(v), abs(s - s_old) * (1.0 / dt_))
         if phase == kp.PH_RUNNING:
             ac[kp.AC_VMIN] = min(ac[kp.AC_VMIN], abs(v))
             ac[kp.AC_NRUN] += 1.0
-        if event != kp.END_RAN_OFF:
+        if event != kp.END_RAN_OFF and event != kp.END_UNSTABLE:
             gf = m.gforces(s, v, a_t)
             ac[kp.AC_GVMAX] = max(ac[kp.AC_GVMAX], gf[0])
             ac[kp.AC_GVMIN] = min(ac[kp.AC_GVMIN], gf[1])
@@ -242,9 +260,9 @@ def simulate_python(track_or_table, train=None, params=None, variants=None, dura
             ac[kp.AC_GLONG] = max(ac[kp.AC_GLONG], gf[3])
             ac[kp.AC_AIR] += gf[4] * dt_
         if event != kp.END_NONE:
-            if endst == kp.END_NONE:
+            if endst == kp.END_NONE or event == kp.END_UNSTABLE:
                 endst, endt = event, steps * dt_
-            if cfg[kp.CFG_CONTINUE] < 0.5 or event == kp.END_RAN_OFF:
+            if cfg[kp.CFG_CONTINUE] < 0.5 or event in (kp.END_RAN_OFF, kp.END_UNSTABLE):
                 break
     st[kp.ST_S], st[kp.ST_V], st[kp.ST_T], st[kp.ST_END], st[kp.ST_ENDT] = \
         s, v, steps * dt_, endst, endt
