@@ -409,14 +409,24 @@ OVERVIEW_COLUMNS = ("track", "roll", "max speed (km/h)", "max/min vertical g",
                     "end state")
 
 
+def _over_limit_text(rows) -> str:
+    over = [(key, st["ride"]["max_abs_g_lat"]) for key, _, st in rows
+            if st["ride"]["max_abs_g_lat"] > MAX_LATERAL_G]
+    if not over:
+        return f"No ride exceeds {MAX_LATERAL_G:.1f} g lateral at the heartline."
+    names = ", ".join(f"`{key}` ({g:.2f} g)" for key, g in over)
+    return (f"Over {MAX_LATERAL_G:.1f} g lateral at the heartline: {names}, at their rolls, "
+            "since the simulator's heartline term follows the exact kinematics of the "
+            "heartline point (docs/physics.md); re-banking them is open work.")
+
+
 def overview_md(rows: list[tuple[str, Track, dict]]) -> str:
     """The table of every bundled track's default ride (``rows``: file stem, track, stats)."""
     lines = ["## All bundled tracks", "",
              "The default ride (`tcoaster simulate TRACK`, default train and options) of every "
              "bundled track, including those of `tracks/_build.py` (`default`, `straight`, "
              "`loop`: the last two have no station, so the train starts at rest and "
-             "`stalled` is their expected end state). No ride exceeds "
-             f"{MAX_LATERAL_G:.1f} g lateral at the heartline.", "",
+             "`stalled` is their expected end state). " + _over_limit_text(rows), "",
              "| " + " | ".join(OVERVIEW_COLUMNS) + " |",
              "|" + "---|" * len(OVERVIEW_COLUMNS)]
     for key, track, st in rows:
@@ -448,8 +458,8 @@ train (5 cars x 600 kg x 2 m, 0.3 m gaps, rolling 0.015, CdA 0.5 m^2); the g-for
 summary's, at the heartline (1.1 m above the track) over all cars; the same run with
 `--heartline 0` gives the numbers at the track. Every bundled track uses
 `rollInterpolation smooth` (a continuous roll rate: no lateral impulses at the key points) and
-passes `tcoaster validate`; every ride stays within 1.0 g lateral at the heartline, and every
-track of the collection completes its ride.
+passes `tcoaster validate`, and every track of the collection completes its ride; the overview
+says which rides exceed 1.0 g lateral at the heartline.
 """
 
 

@@ -173,7 +173,8 @@ def speed_profile(ride_: Ride, train: Train) -> tuple[np.ndarray, np.ndarray]:
 def heartline_lateral(table, v: np.ndarray, a_t: np.ndarray, heartline: float,
                       gravity: float) -> np.ndarray:
     """Heartline lateral g ``[K, S]`` of every track of ``table`` at the speeds ``v[S]`` and
-    accelerations ``a_t[S]`` (the kernel's analytic formula, ``docs/physics.md``)."""
+    accelerations ``a_t[S]`` (the kernel's analytic formula, ``docs/physics.md``, with the
+    simulator's own roll-rate smoothing of each track)."""
     out = np.zeros(table.position.shape[:2])
     for k in range(table.position.shape[0]):
         c = frame_terms(table, k)
@@ -255,6 +256,7 @@ def autobank(track: Track, train: Train | None = None, params: SimParams | None 
     around = {g for j in keys for g in (j - 1, j)}
     seg_of = first.table.segment[0, :int(first.table.n_samples[0])]
     current, ride_, converged, iterations = track, first, False, 0
+    best = (max_lateral(first, around), track, first)  # never return worse than the input
     prev_speed = None
     for iterations in range(1, max_iterations + 1):
         v, a_t = speed_profile(ride_, train)
@@ -264,6 +266,9 @@ def autobank(track: Track, train: Train | None = None, params: SimParams | None 
         before_rolls = key_rolls(current)
         current = _solve_rolls(current, keys, v, a_t, weight, params)
         ride_ = ride(current, train, params)
+        lateral = max_lateral(ride_, around)
+        if lateral < best[0]:
+            best = (lateral, current, ride_)
         moved = float(np.abs(key_rolls(current) - before_rolls).max())
         speed = v[np.clip(np.rint(ride_.table.seg_start[0, keys] / float(ride_.table.ds[0]))
                           .astype(int), 0, len(v) - 1)]
@@ -273,6 +278,7 @@ def autobank(track: Track, train: Train | None = None, params: SimParams | None 
         if moved <= tolerance_deg and (settled or iterations == 1 and moved <= tolerance_deg):
             converged = True
             break
+    _, current, ride_ = best  # the iterate with the least max |lateral| (the input at worst)
     final_rolls = key_rolls(current)
     return AutobankResult(
         track=current, keys=tuple(keys), iterations=iterations, converged=converged,

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..physics.prep import _periodic_gradient, heartline_terms
+from ..physics.prep import _periodic_gradient, frame_smoothing, heartline_terms
 from ..physics.simulation import SimParams, Train
 
 
@@ -36,17 +36,20 @@ class RiderG:
     time: np.ndarray
 
 
-def frame_terms(table, k: int) -> dict[str, np.ndarray]:
+def frame_terms(table, k: int, width: float | None = None) -> dict[str, np.ndarray]:
     """Per-sample frame projections of track ``k`` (``[n_samples]`` each): ``ty``, ``uy``,
     ``by``, ``ku``, ``kb`` and the heartline terms ``dut``, ``dub``, ``ddut``, ``dduu``,
-    ``ddub`` (``docs/physics.md``, "G-forces")."""
+    ``ddub`` (``docs/physics.md``, "G-forces"), with the roll-rate smoothing ``width`` (m;
+    default: the simulator's own for this track, :func:`tcoaster.physics.prep.frame_smoothing`)."""
     n = int(table.n_samples[k])
     ds, closed = float(table.ds[k]), bool(table.closed[k])
     t, u, b = table.tangent[k, :n], table.up[k, :n], table.binormal[k, :n]
     kap = table.curvature[k, :n]
     ku, kb = (kap * u).sum(-1), (kap * b).sum(-1)
     tau = (_periodic_gradient(u, ds, closed) * b).sum(-1)
-    dut, dub, ddut, dduu, ddub = heartline_terms(ku, kb, tau, ds, closed)
+    if width is None:
+        width = frame_smoothing(table.tracks[k])  # the simulator's own smoothing
+    dut, dub, ddut, dduu, ddub = heartline_terms(ku, kb, tau, ds, closed, width)
     return {"ty": t[:, 1], "uy": u[:, 1], "by": b[:, 1], "ku": ku, "kb": kb, "dut": dut,
             "dub": dub, "ddut": ddut, "dduu": dduu, "ddub": ddub}
 
