@@ -42,7 +42,7 @@ def test_python_blocks_run_as_written(monkeypatch, capsys):
         exec(compile(block, "README.md", "exec"), namespace)
     out = capsys.readouterr().out.splitlines()
     assert out[0].startswith("completed ")
-    assert 0.0 <= float(out[-1]) < 5.0          # max |lateral g| of the third variant
+    assert 0.0 <= float(out[-1]) < 1.5          # max |lateral g| of the third variant
     assert namespace["batch"].position.shape[0] == 3
 
 
