@@ -20,6 +20,7 @@ batched time goes (candidates, geometry, screening, physics, objective).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import platform
 import tempfile
 import time
@@ -124,9 +125,10 @@ def main() -> None:
           "objective")
     for n in args.populations:
         offs = population(spec, n, seed=2)
-        seconds, timing = batched(spec, offs)
+        # a generation of n candidates is one batch (chunked only by the memory bound)
+        seconds, timing = batched(dataclasses.replace(spec, population=n), offs)
         rate = n / seconds
-        print(f"{n:>10} {chunk_size(spec):>6} {seconds:>8.2f} {rate:>8.1f} "
+        print(f"{n:>10} {chunk_size(dataclasses.replace(spec, population=n)):>6} {seconds:>8.2f} {rate:>8.1f} "
               f"{rate / (n_base / t_one):>12.1f} {rate / (n_base / t_np):>8.1f}   "
               f"{timing.candidates:.2f} {timing.geometry:.2f} {timing.screening:.2f} "
               f"{timing.physics:.2f} {timing.objective:.2f}", flush=True)
