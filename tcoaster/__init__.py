@@ -13,7 +13,16 @@ Taichi; the first kernel call does (see :mod:`tcoaster.runtime`).
 """
 from __future__ import annotations
 
+import os as _os
 from importlib import import_module as _import_module
+
+# Run from a source checkout (the repository root on sys.path, e.g. `python -m` there or a Ray
+# worker started there), this package lacks `kernels`, `tracks` and `styles`, which an install
+# maps in from the repository's top-level folders (pyproject's package-dir): find them there.
+_ROOT = _os.path.dirname(_os.path.dirname(_os.path.abspath(__file__)))
+if not _os.path.isdir(_os.path.join(_os.path.dirname(__file__), "kernels")) and \
+        _os.path.isfile(_os.path.join(_ROOT, "kernels", "__init__.py")):
+    __path__.append(_ROOT)  # type: ignore[name-defined]
 
 
 def _package_version() -> str:

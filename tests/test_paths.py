@@ -145,10 +145,16 @@ def test_edit_in_place_still_replaces_the_input(tmp_path, capsys):
 
 
 def test_a_bundled_track_file_is_an_input_too(capsys, tmp_path):
-    bundled = Path(__file__).resolve().parents[1] / "tracks" / "straight.coaster"
+    from tcoaster.resources import bundled_tracks
+
+    bundled = Path(bundled_tracks()["straight"])  # the installed file the name resolves to
     before = bundled.read_bytes()
-    assert main(["export", "straight", "-o", str(bundled)]) == 2
-    assert bundled.read_bytes() == before
+    try:
+        assert main(["export", "straight", "-o", str(bundled)]) == 2
+        assert bundled.read_bytes() == before
+    finally:  # never leave a broken bundled track behind, even when the check fails
+        if bundled.read_bytes() != before:
+            bundled.write_bytes(before)
 
 
 def test_a_directory_is_never_a_track(tmp_path, capsys, monkeypatch):
@@ -184,7 +190,7 @@ def _interrupt_after(argv: list[str], delay: float) -> tuple[int, str, float]:
     return proc.returncode, err.decode(), time.monotonic() - sent
 
 
-@pytest.mark.parametrize("delay", [0.4, 1.5])
+@pytest.mark.parametrize("delay", [1.0, 2.0])  # past the interpreter's own start-up
 def test_ctrl_c_while_starting_is_one_line(delay, tmp_path):
     out = tmp_path / "sweep.csv"
     code, err, took = _interrupt_after(["sweep", "default", "--vary", "car-mass=300:900:40",
