@@ -82,6 +82,16 @@ def _create_temp(target: str) -> tuple[int, str]:
     raise FileExistsError(errno.EEXIST, "could not create a temporary file next to it", target)
 
 
+def temp_path(target: str | os.PathLike, suffix: str = "") -> str:
+    """A fresh temporary path next to ``target`` named as :func:`atomic_open` names its own
+    (``.NAME.tcoaster-tmp.PID.RANDOM`` + ``suffix``), for writers that need a path rather than
+    a file, such as an encoder; stale ones of dead processes are removed first."""
+    directory, base = os.path.split(os.path.realpath(os.fspath(target)))
+    prefix = _temp_prefix(base)
+    _remove_stale_temps(directory, prefix)
+    return os.path.join(directory, f"{prefix}{os.getpid()}.{secrets.token_hex(6)}{suffix}")
+
+
 def _target(path: str) -> tuple[str, bool]:
     """The file to write (symlinks followed) and whether to write it through (not replace it).
 

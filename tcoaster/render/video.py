@@ -16,14 +16,13 @@ it and leaves any old file untouched. Every PNG is written atomically too.
 from __future__ import annotations
 
 import os
-import secrets
 import subprocess
 import sys
 
 import numpy as np
 
 from ..errors import OptionError, TcoasterError
-from ..atomic import atomic_write_bytes
+from ..atomic import atomic_write_bytes, temp_path
 
 KINDS = ("mp4", "pattern", "png")
 
@@ -59,11 +58,6 @@ def ffmpeg_exe() -> str | None:
         return imageio_ffmpeg.get_ffmpeg_exe()
     except Exception:  # noqa: BLE001 - a broken install falls back like a missing one
         return None
-
-
-def _temp_next_to(target: str, suffix: str) -> str:
-    d, base = os.path.split(os.path.realpath(target))
-    return os.path.join(d, f".{base}.{secrets.token_hex(6)}.tmp{suffix}")
 
 
 def _png_bytes(frame: np.ndarray) -> bytes:
@@ -143,7 +137,7 @@ class FrameWriter:
         self.encoder = "png"
         if self.kind == "mp4":
             exe = ffmpeg_exe()
-            self._tmp = _temp_next_to(self.path, ".mp4")
+            self._tmp = temp_path(self.path, ".mp4")
             if exe is not None:
                 self.encoder = "libx264"
                 cmd = [exe, "-y", "-loglevel", "error", "-f", "rawvideo", "-pix_fmt", "rgb24",
