@@ -74,11 +74,6 @@ def _documented() -> dict[str, dict[str, str]]:
     return _collection.read_overview(text)
 
 
-#: Bundled tracks whose heartline lateral is still above 1.0 g since the simulator's heartline
-#: term became exact (COLLECTION.md lists them; re-banking their rolls is open work).
-OVER_THE_LIMIT = {"bluefire": 1.35, "nemesis": 1.45}
-
-
 @pytest.mark.parametrize("name", ALL_NAMES)
 def test_bundled_track_is_smooth_and_within_1g_lateral_at_the_heartline(name):
     """The default ride (`tcoaster simulate TRACK`: default train, heartline 1.1 m) of every
@@ -88,10 +83,8 @@ def test_bundled_track_is_smooth_and_within_1g_lateral_at_the_heartline(name):
     assert r["track"].roll_interpolation == "smooth"
     assert SimParams().heartline == pytest.approx(1.1)
     s = r["summary"]
-    if name in OVER_THE_LIMIT:  # known: their rolls ride above 1.0 g at the exact heartline
-        assert s["max_abs_g_lat"] <= OVER_THE_LIMIT[name]
-    else:
-        assert s["max_abs_g_lat"] <= _collection.MAX_LATERAL_G
+    assert _collection.MAX_LATERAL_G == 1.0
+    assert s["max_abs_g_lat"] <= _collection.MAX_LATERAL_G
     doc = _documented()[name]
     assert s["end_state"] == doc["end state"]
     assert s["end_state"] == ("completed" if name in NAMES + ("default",) else "stalled")

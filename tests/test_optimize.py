@@ -75,6 +75,29 @@ def test_autobank_keeps_inverted_key_points_unless_asked():
     assert 4 in result.keys
 
 
+def test_curvature_steps_keep_least_squares_weights_nearby():
+    """The flat turn's curvature steps from 0 to 1/30 1/m at s = 20 m and 20 + 15 pi m: the
+    samples within 20 m of them, and only those, are near a step; `default` (eased bends, G2)
+    has none."""
+    from tcoaster.geometry import build_table
+    from tcoaster.optimize.autobank import STEP_WINDOW_M, near_curvature_steps
+    table = build_table(flat_turn(), ds=0.05)
+    s, near = table.distance(0), near_curvature_steps(table)
+    ends = (20.0, 20.0 + 15.0 * math.pi)
+    gap = np.min([np.abs(s - e) for e in ends], axis=0)
+    assert STEP_WINDOW_M == 20.0
+    assert near[gap <= STEP_WINDOW_M - 0.1].all()  # within a sample or two of the window edge
+    assert not near[gap > STEP_WINDOW_M + 0.1].any()  # either way is left open
+    # near: [0, 40] and [47.1, 87.1] m, all but the 7.1 m around the apex
+    assert np.count_nonzero(near) * float(table.ds[0]) == pytest.approx(
+        float(table.length[0]) - (ends[1] - ends[0] - 2 * STEP_WINDOW_M), abs=0.2)
+    assert not near[np.argmin(np.abs(s - 43.56))]  # the apex
+    default = build_table(read_track("tracks/default.coaster"), ds=0.05)
+    assert not near_curvature_steps(default).any()
+    with pytest.raises(OptionError, match="power"):
+        autobank(flat_turn(), ONE_CAR, FREE_RUN, power=1.0)
+
+
 def test_free_keys_default_and_ranges():
     track = read_track("tracks/default.coaster")
     keys = free_keys(track)
@@ -98,10 +121,11 @@ def test_autobank_cli_on_default(tmp_path, capsys):
     assert cli(["autobank", linear, "-o", out, "--json"]) == 0
     summary = json.loads(capsys.readouterr().out)
     assert summary["before_max_abs_g_lat"] > 1.0
-    # 0.32 g at the exact heartline (0.1 m roll-rate smoothing on smooth-roll tracks, which a
-    # finite difference of p + h u confirms); the issue's 0.3 g goal is not met (docs/optimize.md)
-    assert summary["after_max_abs_g_lat"] < 0.33
-    assert summary["after"]["end_state"] == "completed" and summary["iterations"] >= 1
+    # the issue's acceptance: below 0.3 g at the heartline, the ride still completing (0.23 g,
+    # converged in 5 rounds; plain least squares, power 2, left 0.32 g: docs/optimize.md)
+    assert summary["after_max_abs_g_lat"] < 0.3
+    assert summary["after"]["max_abs_g_lat"] < 0.3  # the whole ride's summary too
+    assert summary["after"]["end_state"] == "completed" and summary["converged"]
     banked = read_track(out)
     assert banked.roll_interpolation == "smooth"
     np.testing.assert_allclose(key_rolls(banked)[summary["keys"]], summary["rolls_after_deg"],

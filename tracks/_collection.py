@@ -21,17 +21,22 @@ Pieces that are not in the element library are fitted from design curves with
 (crest arc, line, pull-out arc), the shuttle's ``spike`` and ``rear_spike`` (a straight incline
 that ends in the air), ``eased_turn``, a 180-degree turn whose curvature and bank ease in
 and out together (``elements.turn`` starts with the full curvature, which gave 2.2 g lateral
-at 23 m/s), and ``heartline_roll``, the library's roll about the heartline with its axis on a
-gentle crest while the riders lie on their side (:func:`heartline_roll`), its short end
-segments merged (``validate`` flags segments under 0.1 m).
+at 23 m/s), ``heartline_roll``, the library's roll about the heartline with its axis on a
+crest while the riders lie on their side (:func:`heartline_roll`), and ``zero_g_roll``, a
+zero-G roll whose heartline, not its centreline, flies the zero-g parabola
+(:func:`zero_g_roll`); both are built by :func:`about_heartline`, their key points evenly
+spaced (:func:`uniform_breaks`) and their short end segments merged (``validate`` flags
+segments under 0.1 m).
 
 Every track uses ``rollInterpolation smooth`` (``docs/track-format.md``): the roll rate is
 continuous at every key point, so the heartline (1.1 m above the track, where ``tcoaster
 simulate`` reports g) sees no lateral impulses there. The rides are designed so that the
 default train's heartline lateral g stays within :data:`MAX_LATERAL_G` (``main`` checks it):
-the banked turns ease their bank over 30 % of their turning each way, the zero-G rolls are
-long enough that the roll's acceleration (``1.1 m * v^2 * d(roll rate)/ds`` at the heartline)
-stays under it, and the heartline rolls carry the crest above.
+the banked turns ease their bank over 30 % of their turning each way, the rolls turn about
+the heartline (a roll about the centreline swings the riders sideways by ``1.1 m * v^2 *
+d(roll rate)/ds``: 1.3 g on the 40 m zero-G roll of ``bluefire``), with key points every
+:data:`ROLL_KNOT_M` m (PCHIP's roll acceleration jumps at each key point, more the wider and
+the more uneven their spacing), and the heartline rolls carry the crest above.
 """
 from __future__ import annotations
 
@@ -58,7 +63,30 @@ MAX_LATERAL_G = 1.0
 HERE = pathlib.Path(__file__).resolve().parent
 
 
+#: Key point spacing (m) of the rolls (:func:`uniform_breaks`).
+ROLL_KNOT_M = 0.5
+
+
 # -- helpers ----------------------------------------------------------------------------------
+def uniform_breaks(s: np.ndarray, knot_m: float) -> tuple[int, ...]:
+    """Indices of the dense design samples ``s`` nearest to ``ceil(L / knot_m)`` equal steps
+    of arc length: knots of :func:`~tcoaster.track.elements.fit.fit` (``Curve.breaks``), so a
+    roll's key points are evenly spaced.
+
+    With smooth roll the track interpolates the roll through its key points by PCHIP, whose
+    slopes are (weighted) harmonic means of the neighbouring secants: its roll acceleration
+    jumps at every key point by about ``6 e / h`` (``e`` the slope error, ``~h^2`` on even
+    spacing, larger where neighbouring spacings differ by 2x as the fit's bisection leaves
+    them). At the heartline each jump is a lateral ``h_l v^2 d(roll acceleration)``. On the
+    40 m heartline roll of ``bluefire`` the largest deviation of the interpolant's roll
+    acceleration from the design's, times ``1.1 m * (20 m/s)^2 / g``, is 0.9 g with the fit's
+    own key points (0.3-1.3 m apart) and 0.17 g with even ones every 0.5 m.
+    """
+    n = max(1, int(math.ceil(float(s[-1] - s[0]) / knot_m - 1e-9)))
+    want = s[0] + (s[-1] - s[0]) * np.arange(1, n) / n
+    return tuple(int(i) for i in np.searchsorted(s, want))
+
+
 def transform(track: Track, rot: np.ndarray, shift) -> Track:
     """``track`` moved rigidly: every point ``p -> rot p + shift``, the up vector turned."""
     shift = np.asarray(shift, dtype=np.float64)
@@ -160,52 +188,109 @@ def merge_short(track: Track, min_length: float = 0.3) -> Track:
     return track.replace(segments=tuple(out))
 
 
-def heartline_roll(length: float, entry_speed: float, crest_g: float = 0.3,
-                   height: float = 1.1) -> Track:
+def about_heartline(sig: np.ndarray, axis: np.ndarray, pitch: np.ndarray, kappa: np.ndarray,
+                    phi: np.ndarray, dphi: np.ndarray, height: float, name: str,
+                    breaks: tuple[int, ...] = ()) -> Track:
+    """A track that rolls by ``phi(sig)`` (rad, positive to the right) about a heartline
+    ``height`` m above it.
+
+    The heartline is a curve in the vertical x-y plane, given by dense samples over its own arc
+    length ``sig``: points ``axis[N, 3]``, pitch ``pitch`` (rad) and curvature ``kappa``
+    (``d pitch / d sig``). With ``t = (cos pitch, sin pitch, 0)``, ``n = (-sin pitch, cos
+    pitch, 0)`` and ``z = (0, 0, 1)`` the up vector is ``c n + s z`` (``c, s = cos phi,
+    sin phi``, pointing from the track to the heartline), the track ``axis - height up`` and
+    its tangent ``t (1 + height kappa c) + height phi' (s n - c z)``. ``breaks`` are knots of
+    the fit (the heartline's curvature steps, :func:`uniform_breaks`); tiny end segments are
+    merged (:func:`merge_short`).
+    """
+    tan = np.stack([np.cos(pitch), np.sin(pitch), np.zeros_like(sig)], axis=1)
+    nrm = np.stack([-np.sin(pitch), np.cos(pitch), np.zeros_like(sig)], axis=1)
+    side = np.array([0.0, 0.0, 1.0])
+    c, s = np.cos(phi)[:, None], np.sin(phi)[:, None]
+    up = c * nrm + s * side
+    p = axis - height * up
+    t = tan * (1.0 + height * kappa[:, None] * c) + height * dphi[:, None] * (s * nrm - c * side)
+    t /= np.linalg.norm(t, axis=1, keepdims=True)
+    curve = Curve(arc_length(p), p, t, up, tuple(sorted(set(breaks))))
+    return merge_short(fit(curve, name, roll_ref=max(height, 1.1)))
+
+
+def _cumtrapz(y: np.ndarray, x: np.ndarray) -> np.ndarray:
+    return np.concatenate([[0.0], np.cumsum(0.5 * (y[1:] + y[:-1]) * np.diff(x))])
+
+
+def heartline_roll(length: float, entry_speed: float, crest_g: float = 0.6,
+                   height: float = 1.1, knot_m: float = ROLL_KNOT_M) -> Track:
     """A 360-degree roll to the right about the heartline, ``height`` m above the track, like
     ``elements.heartline_roll`` (same eased roll ``phi = 2 pi (u - sin(2 pi u) / (2 pi))``,
-    ``u`` the fraction of its ``length``), with its tiny end segments merged
-    (:func:`merge_short`) -- except that the heartline is not quite straight: it follows a
+    ``u`` the fraction of its ``length``), its key points every ``knot_m`` m
+    (:func:`uniform_breaks`) -- except that the heartline is not quite straight: it follows a
     vertical curve of curvature
 
-        kappa = crest_g * g / entry_speed^2 * (alpha sin^2(2 phi) - sin^2(phi))
+        kappa = crest_g * g / entry_speed^2 * (alpha w(u) - sin^2(phi)),
+        w(u) = max(cos phi, 0)^4 sin^2(2 pi u)
 
-    (``alpha`` makes the integral zero, so it ends level at its start height; the heartline
-    rises and falls by 5-7 cm on the bundled rides). On a level straight heartline a rider
-    lying on the side (``phi`` 90 or 270 deg) feels gravity as a full 1 g lateral, and the
-    train slowing and speeding up as the track winds round the heartline adds ~0.1 g: above
-    ``MAX_LATERAL_G`` however long the roll. The crest's centripetal acceleration takes about
-    ``crest_g`` of gravity away there (``sin^2 phi``); ``kappa`` is zero when the riders are
-    upright or upside down (0, 180, 360 deg), so the vertical g there stays the straight
-    roll's +1 / -1 g, and the roll is G2 with the straights at both ends. ``entry_speed`` is
-    the default train's speed at the start."""
+    (``alpha`` makes the integral zero, so it ends level at its start height). On a level
+    straight heartline a rider lying on the side (``phi`` 90 or 270 deg) feels gravity as a
+    full 1 g lateral; the crest's centripetal acceleration takes about ``crest_g`` of gravity
+    away there (``sin^2 phi``). The valleys that bring the heartline back level (``w``) lie
+    where the riders are still or again nearly upright (``phi`` mostly under 45 deg), so they add
+    vertical g, not lateral (the earlier ``sin^2(2 phi)`` put them at 45 deg, where they gave
+    back as lateral what the crest took away). ``kappa`` is zero upside down (180 deg) and at
+    both ends, so the roll is G2 with the straights there. ``entry_speed`` is the default
+    train's speed at the start."""
     n = max(2, int(math.ceil(length / 0.02)) + 1)
     sig = np.linspace(0.0, length, n)  # arc length along the heartline
     u = sig / length
     phi = 2.0 * math.pi * ease(u)
     dphi = 2.0 * math.pi / length * (1.0 - np.cos(2.0 * math.pi * u))
-
-    def integral(y):  # cumulative trapezoid over sig
-        return np.concatenate([[0.0], np.cumsum(0.5 * (y[1:] + y[:-1]) * np.diff(sig))])
-
-    side, square = np.sin(phi) ** 2, np.sin(2.0 * phi) ** 2
-    alpha = integral(side)[-1] / integral(square)[-1]
-    kappa = crest_g * G / entry_speed ** 2 * (alpha * square - side)
-    pitch = integral(kappa)
+    side = np.sin(phi) ** 2
+    upright = np.where(np.cos(phi) > 0.0, np.cos(phi) ** 4, 0.0) * np.sin(2.0 * math.pi * u) ** 2
+    alpha = _cumtrapz(side, sig)[-1] / _cumtrapz(upright, sig)[-1]
+    kappa = crest_g * G / entry_speed ** 2 * (alpha * upright - side)
+    pitch = _cumtrapz(kappa, sig)
     pitch -= u * pitch[-1]  # exactly level at the end (the integral is zero to rounding)
-    rise = integral(np.sin(pitch))
+    rise = _cumtrapz(np.sin(pitch), sig)
     rise -= u * rise[-1]
-    axis = np.stack([integral(np.cos(pitch)), height + rise, np.zeros(n)], axis=1)
-    tan = np.stack([np.cos(pitch), np.sin(pitch), np.zeros(n)], axis=1)
-    nrm = np.stack([-np.sin(pitch), np.cos(pitch), np.zeros(n)], axis=1)
-    c, s = np.cos(phi)[:, None], np.sin(phi)[:, None]
-    up = c * nrm + s * np.array([0.0, 0.0, 1.0])  # points from the track to the heartline
-    p = axis - height * up
-    t = tan * (1.0 + height * kappa[:, None] * c) + height * dphi[:, None] * (
-        s * nrm - c * np.array([0.0, 0.0, 1.0]))
-    t /= np.linalg.norm(t, axis=1, keepdims=True)
-    return merge_short(fit(Curve(arc_length(p), p, t, up), "heartline_roll",
-                           roll_ref=max(height, 1.1)))
+    axis = np.stack([_cumtrapz(np.cos(pitch), sig), height + rise, np.zeros(n)], axis=1)
+    return about_heartline(sig, axis, pitch, kappa, phi, dphi, height, "heartline_roll",
+                           uniform_breaks(sig, knot_m))
+
+
+def zero_g_roll(entry_speed: float, height: float, length: float, angle_deg: float = 30.0,
+                valley_g: float = 3.0, roll_height: float = 1.1,
+                knot_m: float = ROLL_KNOT_M) -> Track:
+    """A zero-G roll about the heartline: the :func:`tcoaster.track.elements.camelback`
+    profile of ``elements.hill_design(entry_speed, height, angle_deg, valley_g, length)``
+    (valley arc, straight, zero-g parabola, mirrored) is the path of the heartline,
+    ``roll_height`` m above the track, and the track rolls 360 degrees to the right about it
+    over the parabola with the eased rate of :func:`heartline_roll` (key points every
+    ``knot_m`` m there).
+
+    ``elements.zero_g_roll`` rolls about the centreline: the riders, 1.1 m above it, swing
+    sideways with ``1.1 m * v^2 * roll acceleration``, 1.3 g at 19 m/s on a 40 m parabola.
+    About the heartline they float through the roll: the parabola is the free flight of the
+    heartline, so what they feel is what its speed differs from the design's
+    (``entry_speed`` is the design speed of the heartline at the start; the train's own
+    speed is read at the track, which winds around the heartline and rises above it when
+    inverted).
+    """
+    d = elements.hill_design(entry_speed, height, angle_deg, valley_g, length)
+    alpha = math.radians(d["angle_deg"])
+    prof = Profile().arc(d["valley_radius"], alpha).line(d["straight_length"])
+    s_a = prof.end[0]
+    prof.parabola(d["crest_speed"], G, 0.0)
+    sig, a, b, pitch, kappa = prof.mirrored()
+    s_b = sig[-1] - s_a
+    u = np.clip((sig - s_a) / (s_b - s_a), 0.0, 1.0)
+    phi = 2.0 * math.pi * ease(u)
+    dphi = np.where((sig > s_a) & (sig < s_b),
+                    2.0 * math.pi / (s_b - s_a) * (1.0 - np.cos(2.0 * math.pi * u)), 0.0)
+    axis = np.stack([a, roll_height + b, np.zeros_like(a)], axis=1)
+    i_a, i_b = int(np.searchsorted(sig, s_a)), int(np.searchsorted(sig, s_b))
+    rolling = tuple(i_a + i for i in uniform_breaks(sig[i_a:i_b + 1], knot_m))
+    return about_heartline(sig, axis, pitch, kappa, phi, dphi, roll_height, "zero_g_roll",
+                           prof.breaks(mirrored=True) + (i_a, i_b) + rolling)
 
 
 def chain(track: Track, parts) -> Track:
@@ -298,9 +383,9 @@ def bluefire() -> Track:
            elements.straight(8.0),
            elements.vertical_loop(26.3, kind="clothoid", peak_g=3.4, heartline=1.1),  # 31 m
            elements.straight(10.0),
-           # a 40 m parabola, ends at 34.4 deg (36 m, 31.7 deg: the roll's acceleration gave
-           # 1.0 g lateral at the heartline, now 0.84 g)
-           elements.zero_g_roll(24.5, 16.0, length=40.0, angle_deg=30.0, valley_g=3.0),
+           # the heartline flies a 40 m zero-g parabola (ends at 34.4 deg); the library's roll
+           # about the centreline gave 1.3 g lateral at the heartline here, this one 0.35 g
+           zero_g_roll(24.5, 16.0, length=40.0, angle_deg=30.0, valley_g=3.0),
            elements.straight(10.0)]
     back = [elements.straight(10.0),
             heartline_roll(40.0, 21.7),
@@ -322,9 +407,8 @@ def nemesis() -> Track:
            elements.straight(8.0),
            elements.vertical_loop(21.5, kind="clothoid", peak_g=3.8, heartline=1.1),
            elements.straight(10.0),
-           # a 32 m parabola, ends at 40.3 deg (30 m, 38.5 deg: 1.03 g lateral at the
-           # heartline, now 0.91 g)
-           elements.zero_g_roll(20.5, 12.0, length=32.0, angle_deg=30.0, valley_g=3.0),
+           # the heartline flies a 32 m zero-g parabola (ends at 40.3 deg)
+           zero_g_roll(20.5, 12.0, length=32.0, angle_deg=30.0, valley_g=3.0),
            elements.straight(10.0)]
     back = [elements.straight(10.0),
             heartline_roll(36.0, 18.0),
@@ -458,8 +542,8 @@ train (5 cars x 600 kg x 2 m, 0.3 m gaps, rolling 0.015, CdA 0.5 m^2); the g-for
 summary's, at the heartline (1.1 m above the track) over all cars; the same run with
 `--heartline 0` gives the numbers at the track. Every bundled track uses
 `rollInterpolation smooth` (a continuous roll rate: no lateral impulses at the key points) and
-passes `tcoaster validate`, and every track of the collection completes its ride; the overview
-says which rides exceed 1.0 g lateral at the heartline.
+passes `tcoaster validate`, every track of the collection completes its ride, and no ride
+exceeds 1.0 g lateral at the heartline (the generator refuses one that does).
 """
 
 

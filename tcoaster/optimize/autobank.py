@@ -10,9 +10,15 @@ NoLimits 2's "autobank", as simulate -> roll -> simulate (``docs/optimize.md``):
    own analytic term (:func:`tcoaster.physics.prep.heartline_terms`):
    ``f.b / g = (a_t h u'.b + v^2 (kappa.b + h u''.b) + g b_y) / g``. It depends on the key
    points' absolute rolls through the frame and, at the heartline, through the roll rate and
-   its change, so neighbouring keys interact. The rolls minimise the sum of squares of that
-   lateral over the samples of the segments around the free keys (a damped Gauss-Newton
-   solve; the Jacobian is a finite difference, all perturbed tracks built as one batch).
+   its change, so neighbouring keys interact. The rolls minimise the sum of the 4th powers
+   (:data:`LATERAL_POWER`) of that lateral over the samples of the segments around the free
+   keys (a damped Gauss-Newton solve, reweighted each step; the Jacobian is a finite
+   difference, all perturbed tracks built as one batch). The 4th power weighs the peaks,
+   which the acceptance is about: with plain least squares the smooth-roll interpolant's
+   roll acceleration, which jumps at unevenly spaced key points, left a 0.32 g peak on
+   ``default``; 0.23 g with the 4th power. Samples near a curvature step
+   (:func:`near_curvature_steps`), where no roll can zero the lateral, keep least-squares
+   weights.
 3. Repeat until no key roll moves by more than ``tolerance_deg`` and the key points' speeds
    by more than ``speed_tolerance``, or ``max_iterations`` rounds.
 
@@ -36,6 +42,16 @@ from .rider import car_midpoints, frame_terms, rider_g
 #: Key points whose absolute roll exceeds this (deg), or whose up vector points down, count as
 #: inverted and keep their roll unless ``include_inversions``.
 INVERTED_ROLL_DEG = 90.0
+#: Autobank minimises the sum of ``|lateral g| ** LATERAL_POWER`` (2 would be least squares).
+LATERAL_POWER = 4.0
+#: Samples within ``STEP_WINDOW_M`` (m) of a step of the curvature vector larger than
+#: ``CURVATURE_STEP`` (1/m) between neighbouring samples keep least-squares weights (power 2):
+#: no roll zeroes the lateral at such a step, and the error a smooth roll leaves there spreads
+#: over many metres. With the peak weights everywhere, the unavoidable peaks at a flat 90 deg
+#: turn's arc ends (R 30 m, 15 m/s) pulled its apex bank 6.2 deg past the closed form;
+#: 2.6 / 2.0 / 0.6 / 0.2 deg with windows of 5 / 10 / 15 / 20 m (least squares: 0.1 deg).
+STEP_WINDOW_M = 20.0
+CURVATURE_STEP = 2e-3
 
 
 @dataclass(frozen=True)
@@ -185,10 +201,35 @@ def heartline_lateral(table, v: np.ndarray, a_t: np.ndarray, heartline: float,
     return out
 
 
+def near_curvature_steps(table, k: int = 0) -> np.ndarray:
+    """``[n_samples]`` bool: samples of track ``k`` within :data:`STEP_WINDOW_M` of a step of
+    the curvature vector larger than :data:`CURVATURE_STEP` (1/m) between neighbouring samples
+    (the ends of a circular arc joined to a straight)."""
+    n = int(table.n_samples[k])
+    kap = table.curvature[k, :n]
+    jump = np.linalg.norm(np.diff(kap, axis=0), axis=1) > CURVATURE_STEP
+    s = table.distance(k)
+    at = s[1:][jump]  # sorted, as the samples are
+    if at.size == 0:
+        return np.zeros(n, dtype=bool)
+    if bool(table.closed[k]):  # a step near the end also counts near the start, and back
+        length = float(table.length[k])
+        at = np.concatenate([[at[-1] - length], at, [at[0] + length]])
+    i = np.searchsorted(at, s)
+    gap = np.minimum(np.abs(s - at[np.clip(i - 1, 0, at.size - 1)]),
+                     np.abs(s - at[np.clip(i, 0, at.size - 1)]))
+    return gap <= STEP_WINDOW_M
+
+
 def _solve_rolls(track: Track, keys: list[int], v: np.ndarray, a_t: np.ndarray,
                  weight: np.ndarray, params: SimParams, steps: int = 6,
-                 probe_deg: float = 0.5) -> Track:
-    """Damped Gauss-Newton on the key rolls with the speeds frozen (step 2 of the module doc)."""
+                 probe_deg: float = 0.5, power: float = 2.0,
+                 emphasis: np.ndarray | None = None) -> Track:
+    """Damped Gauss-Newton on the key rolls with the speeds frozen (step 2 of the module doc),
+    minimising the sum of ``|lateral| ** power`` over the weighted samples: each step is the
+    least-squares step with the sample weights times ``|r / max |r|| ** (power - 2)``, divided
+    by ``power - 1`` (the Gauss-Newton Hessian of ``sum |r|^p`` is ``p (p - 1) J^T W J``;
+    without the factor the step overshoots and the rounds oscillate)."""
     current = track
     for _ in range(steps):
         rolls = key_rolls(current)
@@ -200,12 +241,21 @@ def _solve_rolls(track: Track, keys: list[int], v: np.ndarray, a_t: np.ndarray,
         batch = build_table(variants, ds=params.ds)
         lat = heartline_lateral(batch, v, a_t, params.heartline, params.gravity)
         m = weight.shape[0]
-        r = lat[0, :m][weight > 0] * np.sqrt(weight[weight > 0])
-        jac = ((lat[1:, :m][:, weight > 0] * np.sqrt(weight[weight > 0])) - r) / probe_deg
+        sel = weight > 0
+        w = weight[sel]
+        if power != 2.0:
+            mag = np.abs(lat[0, :m][sel])
+            peak = np.ones_like(mag, dtype=bool) if emphasis is None else emphasis[:m][sel]
+            if peak.any():
+                scale = max(float(mag[peak].max()), 1e-12)
+                w = np.where(peak, w * (mag / scale) ** (power - 2.0), w)
+        r = lat[0, :m][sel] * np.sqrt(w)
+        jac = ((lat[1:, :m][:, sel] * np.sqrt(w)) - r) / probe_deg
         jac = jac.T  # [samples, keys], g per degree
         normal = jac.T @ jac
         damping = 1e-3 * max(float(np.trace(normal)) / len(keys), 1e-12)
         delta = np.linalg.solve(normal + damping * np.eye(len(keys)), -jac.T @ r)
+        delta /= power - 1.0  # Gauss-Newton on sum |r|^p: Hessian p (p-1) J^T W J
         delta = np.clip(delta, -30.0, 30.0)
         rolls[keys] += delta
         current = with_key_rolls(current, rolls)
@@ -217,7 +267,7 @@ def _solve_rolls(track: Track, keys: list[int], v: np.ndarray, a_t: np.ndarray,
 def autobank(track: Track, train: Train | None = None, params: SimParams | None = None, *,
              segments: tuple[int, int] | None = None, include_inversions: bool = False,
              max_iterations: int = 20, tolerance_deg: float = 0.05,
-             speed_tolerance: float = 0.01) -> AutobankResult:
+             speed_tolerance: float = 0.01, power: float = LATERAL_POWER) -> AutobankResult:
     """Bank ``track`` so its heartline lateral g is as close to 0 as the geometry allows.
 
     Parameters
@@ -236,6 +286,9 @@ def autobank(track: Track, train: Train | None = None, params: SimParams | None 
     tolerance_deg, speed_tolerance : float
         Converged when no key roll changes by more than ``tolerance_deg`` (deg) in a round and
         the train speed at the key points by more than ``speed_tolerance`` (m/s).
+    power : float
+        The rolls minimise the sum of ``|lateral g| ** power`` over the range (2 to 16; 2 is
+        least squares, higher weighs the peaks more; default :data:`LATERAL_POWER`).
 
     Returns
     -------
@@ -245,6 +298,8 @@ def autobank(track: Track, train: Train | None = None, params: SimParams | None 
     params = params or SimParams()
     if not (isinstance(max_iterations, int) and max_iterations >= 1):
         raise OptionError(f"max_iterations: expected an integer >= 1, found {max_iterations!r}")
+    if not (isinstance(power, (int, float)) and 2.0 <= power <= 16.0):
+        raise OptionError(f"power: expected a number from 2 to 16, found {power!r}")
     keys = free_keys(track, segments)
     first = ride(track, train, params)
     start_rolls = key_rolls(track)
@@ -255,6 +310,7 @@ def autobank(track: Track, train: Train | None = None, params: SimParams | None 
                           "give --include-inversions to roll them too")
     around = {g for j in keys for g in (j - 1, j)}
     seg_of = first.table.segment[0, :int(first.table.n_samples[0])]
+    away = ~near_curvature_steps(first.table)
     current, ride_, converged, iterations = track, first, False, 0
     best = (max_lateral(first, around), track, first)  # never return worse than the input
     prev_speed = None
@@ -264,7 +320,8 @@ def autobank(track: Track, train: Train | None = None, params: SimParams | None 
         if not weight.any():
             raise OptionError("autobank: the train never passes the range moving forwards")
         before_rolls = key_rolls(current)
-        current = _solve_rolls(current, keys, v, a_t, weight, params)
+        current = _solve_rolls(current, keys, v, a_t, weight, params, power=float(power),
+                               emphasis=away)
         ride_ = ride(current, train, params)
         lateral = max_lateral(ride_, around)
         if lateral < best[0]:
@@ -288,6 +345,7 @@ def autobank(track: Track, train: Train | None = None, params: SimParams | None 
         rolls_after_deg=tuple(float(final_rolls[j]) for j in keys))
 
 
-__all__ = ["AutobankResult", "INVERTED_ROLL_DEG", "Ride", "autobank", "free_keys",
+__all__ = ["AutobankResult", "CURVATURE_STEP", "INVERTED_ROLL_DEG", "LATERAL_POWER", "Ride",
+           "STEP_WINDOW_M", "autobank", "free_keys",
            "heartline_lateral", "key_rolls", "max_lateral", "ride", "speed_profile",
            "with_key_rolls"]
