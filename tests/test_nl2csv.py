@@ -114,6 +114,8 @@ def test_roundtrip_within_1cm_and_half_a_degree(name, spacing):
     assert pos_err <= 0.01, pos_err
     assert up_err <= 0.5, up_err
     assert imported.continuity_warnings() == []
+    # the bundled track's smooth roll comes back smooth; the helix's roll-rate jumps linear
+    assert imported.roll_interpolation == ("linear" if name == "rolled_helix" else "smooth")
     length_a = build_table(track, 0.05).length[0]
     table_b = build_table(imported, 0.05)
     assert abs(table_b.length[0] - length_a) < 0.01 * 0.01 * length_a + 0.02
@@ -136,6 +138,7 @@ def test_roll_is_recovered_per_segment():
     assert any(abs(x - 20.0) < 1e-6 for x in starts)
     pos_err, up_err = deviation(track, imported)
     assert pos_err < 1e-3 and up_err < 0.05
+    assert imported.roll_interpolation == "linear"  # the roll rate jumps at 20 m
 
 
 def test_roll_rate_jump_between_samples_gets_a_key_point():
@@ -149,6 +152,7 @@ def test_roll_rate_jump_between_samples_gets_a_key_point():
     assert min(abs(s.start[0] - 21.0) for s in result.track.segments) < 0.01
     pos_err, up_err = deviation(track, result.track)
     assert pos_err < 1e-3 and up_err < 0.1
+    assert result.track.roll_interpolation == "linear"
 
 
 def test_import_writes_a_coaster_file_that_reads_back(tmp_path):

@@ -87,7 +87,8 @@ def cmd_import(args) -> int:
     write_track(result.track, args.output)
     summary = {"output": str(args.output), "rows": samples.n_rows,
                "segments": result.track.n_segments, "closed": result.track.closed,
-               "fit": result.mode, "noise_position_m": result.noise[0],
+               "fit": result.mode, "roll_interpolation": result.track.roll_interpolation,
+               "noise_position_m": result.noise[0],
                "noise_front_deg": math.degrees(result.noise[1]),
                "noise_up_deg": math.degrees(result.noise[2]),
                "max_position_error_m": result.max_position_error_m,
@@ -97,7 +98,8 @@ def cmd_import(args) -> int:
         print_json(summary)
     elif not args.quiet:
         print(f"wrote {args.output}: {samples.n_rows} rows -> {result.track.n_segments} "
-              f"segments, {'closed' if result.track.closed else 'open'}, {result.mode} fit "
+              f"segments, {'closed' if result.track.closed else 'open'}, {result.mode} fit, "
+              f"{result.track.roll_interpolation} roll "
               f"(scatter {result.noise[0] * 1000:.2f} mm, Front "
               f"{math.degrees(result.noise[1]):.3f} deg); max error "
               f"{result.max_position_error_m * 100:.2f} cm, Front "

@@ -12,13 +12,19 @@ The algorithm (``docs/interchange.md`` has the reasoning):
    both segments meeting there use its Front, so the track is G1 at every joint.
 2. **Roll.** The track is built with zero roll (rotation-minimizing frame, up vector = the first
    row's Up); at every sample the signed angle from that frame's up to the row's Up about the
-   tangent is measured and unwrapped along the track. Absolute roll is linear in arc length
-   within a segment, so a segment's roll is the angle at its end minus the angle at its start.
-   A segment whose interior samples stray more than ``angle_tolerance_deg`` from that line is
-   split at the worst sample and the whole step repeats with the new frame.
-3. **Roll-rate jumps between samples** (:func:`roll_kinks`): where the sampled roll shows a
-   jump of the roll rate inside an interval, a sample is inserted there and steps 1 and 2 run
-   once more, so the jump becomes a key point instead of being smeared over the interval.
+   tangent is measured and unwrapped along the track. A segment's roll is the angle at its end
+   minus the angle at its start. The roll is first taken as ``rollInterpolation smooth``
+   (PCHIP through the key points' angles, :func:`_pchip_residual`): a segment whose interior
+   samples stray more than ``angle_tolerance_deg`` from it is split at the worst sample and
+   the whole step repeats with the new frame (at most :data:`MAX_SMOOTH_ROUNDS` rounds). The
+   smooth roll is kept unless samples still stray or the roll rate jumps at a sample
+   (:func:`rate_jumps_at_rows`) or between two (:func:`roll_kinks`), which PCHIP cannot
+   follow; then the roll is linear in arc length within each segment and the same splitting
+   runs against the straight line (rows with scatter forced to this fit go there at once).
+3. **Roll-rate jumps between samples** (:func:`roll_kinks`, linear roll): where the sampled
+   roll shows a jump of the roll rate inside an interval, a sample is inserted there and steps
+   1 and 2 run once more, so the jump becomes a key point instead of being smeared over the
+   interval.
 
 That is the ``exact`` fit, for rows without scatter (tcoaster's own exports). Rows that
 scatter (real NL2 exports) get the ``noisy`` fit of :mod:`tcoaster.track.nl2noise` instead;
@@ -28,6 +34,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -43,6 +50,9 @@ ROLL_DS = 0.02
 MAX_ROLL_SAMPLES = 200_000
 #: Rounds of roll-driven splitting before giving up (each splits every offending segment).
 MAX_ROUNDS = 60
+#: The same for the smooth (PCHIP) roll, tried first; a roll it cannot follow within the
+#: angle tolerance in these rounds (roll-rate jumps) gets the linear roll instead.
+MAX_SMOOTH_ROUNDS = 12
 #: Ends closer than this many median sample spacings, with the gap along both end Fronts,
 #: make a circuit whose closing segment is fitted across the gap.
 CLOSING_GAP_SPACINGS = 2.0
@@ -271,14 +281,14 @@ def _frames_at_samples(track: Track, pieces, n_points: int):
     return s, tangent, _unit_rows(r)
 
 
-def _make_track(pieces, rolls, name, style, closed, up0) -> Track:
+def _make_track(pieces, rolls, name, style, closed, up0, smooth: bool = False) -> Track:
     segs = []
     for (a, b, ctrl, u), roll in zip(pieces, rolls):
         c = np.round(ctrl, 9)
         segs.append(Segment(tuple(c[0]), tuple(c[1]), tuple(c[2]), tuple(c[3]),
                             roll_deg=round(float(roll), 9) + 0.0))
     return Track(name, tuple(segs), closed=closed, up_vector=tuple(float(x) for x in up0),
-                 style=style)
+                 style=style, roll_interpolation="smooth" if smooth else "linear")
 
 
 def fit_samples(samples, *, tolerance: float = 0.01, angle_tolerance_deg: float = 0.1,
@@ -303,7 +313,8 @@ def fit_samples(samples, *, tolerance: float = 0.01, angle_tolerance_deg: float 
         segment is fitted across the gap, or the last sample is snapped onto the first when
         they coincide); False makes an open track.
     mode : {"auto", "exact", "noisy"}
-        ``exact`` fits the rows as exact data (the algorithm above); ``noisy`` fits them as
+        ``exact`` fits the rows as exact data (the algorithm above: ``rollInterpolation
+        smooth`` unless the roll rate jumps, then ``linear``); ``noisy`` fits them as
         measurements (:mod:`tcoaster.track.nl2noise`: least-squares splines, key points every
         ``knot_spacing`` m, ``rollInterpolation smooth``); ``auto`` (default) picks ``noisy``
         when the scatter estimated from the rows is above
@@ -347,17 +358,13 @@ def fit_samples(samples, *, tolerance: float = 0.01, angle_tolerance_deg: float 
     noise = estimate_noise(points, fronts, ups)
     if fit_mode == "noisy" or (fit_mode == "auto" and is_noisy(noise)):
         return _noisy_result(points, fronts, ups, mode, noise, spacing, name, style)
-    fit = _fit_chain(points, fronts, ups, tolerance, angle_tolerance_deg, name, style,
-                     is_closed)
-    kinks = roll_kinks(fit["s"], fit["theta"], math.radians(angle_tolerance_deg))
-    if kinks:  # put a sample where the roll rate jumps between two samples, and fit again
-        points, fronts, ups = _insert_kinks(points, fronts, ups, fit["s"], fit["theta"], kinks)
-        fit = _fit_chain(points, fronts, ups, tolerance, angle_tolerance_deg, name, style,
-                         is_closed)
+    fit, kinks, (points, fronts, ups) = _exact_fit(
+        points, fronts, ups, tolerance, angle_tolerance_deg, name, style, is_closed,
+        smooth_first=not is_noisy(noise))
     pieces, theta, residual = fit["pieces"], fit["theta"], fit["residual"]
     tangent, ref = fit["tangent"], fit["ref"]
     rolls = np.degrees(np.diff(fit["knots"]))
-    track = _make_track(pieces, rolls, name, style, is_closed, ups[0])
+    track = _make_track(pieces, rolls, name, style, is_closed, ups[0], fit["smooth"])
     pos_err = max(float(np.max(np.linalg.norm(_bezier(c, u) - points[a:b + 1], axis=1)))
                   for a, b, c, u in pieces)
     front_cos = np.sum(tangent * fronts, axis=1)
@@ -371,6 +378,30 @@ def fit_samples(samples, *, tolerance: float = 0.01, angle_tolerance_deg: float 
                      rounds=fit["rounds"], inserted=len(kinks), mode="exact", noise=noise)
 
 
+def _exact_fit(points, fronts, ups, tolerance, angle_tolerance_deg, name, style, is_closed,
+               smooth_first: bool):
+    """The exact fit's chain (module docstring): with ``smooth_first`` the smooth (PCHIP)
+    roll, kept unless a row strays from it or the rows show roll-rate jumps; else (and on
+    rows with scatter, forced to the exact fit, where every row would be a key point) the
+    linear roll with rows inserted at roll-rate jumps between rows. Returns the fit, the
+    inserted kinks and the (possibly extended) rows."""
+    tol_rad = math.radians(angle_tolerance_deg)
+    if smooth_first:
+        fit = _fit_chain(points, fronts, ups, tolerance, angle_tolerance_deg, name, style,
+                         is_closed, smooth=True)
+        if not (roll_kinks(fit["s"], fit["theta"], tol_rad) or fit["worst"] > tol_rad
+                or rate_jumps_at_rows(fit["s"], fit["theta"], tol_rad)):
+            return fit, [], (points, fronts, ups)
+    fit = _fit_chain(points, fronts, ups, tolerance, angle_tolerance_deg, name, style,
+                     is_closed)
+    kinks = roll_kinks(fit["s"], fit["theta"], tol_rad)
+    if kinks:  # put a sample where the roll rate jumps between two samples, and fit again
+        points, fronts, ups = _insert_kinks(points, fronts, ups, fit["s"], fit["theta"], kinks)
+        fit = _fit_chain(points, fronts, ups, tolerance, angle_tolerance_deg, name, style,
+                         is_closed)
+    return fit, kinks, (points, fronts, ups)
+
+
 def _noisy_result(points, fronts, ups, closing, noise, knot_spacing, name, style) -> FitResult:
     closing = "open" if closing == "open" else "repeat"  # a gap has been closed by a row
     fit = fit_noisy(points, fronts, ups, closing, noise, float(knot_spacing), name, style)
@@ -380,9 +411,30 @@ def _noisy_result(points, fronts, ups, closing, noise, knot_spacing, name, style
                      inserted=0, mode="noisy", noise=noise)
 
 
+def _pchip_residual(theta: np.ndarray, s: np.ndarray, pieces, knots: np.ndarray,
+                    closed: bool) -> np.ndarray:
+    """``theta`` minus the roll that ``rollInterpolation smooth`` (PCHIP through ``knots`` at
+    the key rows) gives at every row."""
+    from ..geometry.table import roll_at, roll_profile
+
+    starts = np.array([a for a, _, _, _ in pieces] + [pieces[-1][1]])
+    seg_len = np.diff(s[starts])
+    roll = np.diff(knots)
+    probe = SimpleNamespace(roll_interpolation="smooth", closed=closed)  # what it reads
+    profile = roll_profile([probe], np.array([0, len(pieces)]), seg_len, roll)
+    out = np.zeros_like(theta)
+    for g, (a, b, _, _) in enumerate(pieces):
+        frac = np.clip((s[a:b + 1] - s[a]) / max(seg_len[g], 1e-300), 0.0, 1.0)
+        at = roll_at(profile, roll, seg_len, np.full(b - a + 1, g), frac)
+        out[a:b + 1] = theta[a:b + 1] - (knots[0] + at)
+    return out
+
+
 def _fit_chain(points, fronts, ups, tolerance, angle_tolerance_deg, name, style,
-               is_closed) -> dict:
-    """Steps 1 and 2 of the module docstring on one chain of samples."""
+               is_closed, smooth: bool = False) -> dict:
+    """Steps 1 and 2 of the module docstring on one chain of samples; with ``smooth`` the roll
+    residuals are taken against the PCHIP roll of ``rollInterpolation smooth`` (at most
+    :data:`MAX_SMOOTH_ROUNDS` rounds), else against the linear roll."""
     n = len(points)
     fitter = _Fitter(points, fronts, float(tolerance), float(angle_tolerance_deg))
     pieces = fitter.fit(0, n - 1)
@@ -399,15 +451,18 @@ def _fit_chain(points, fronts, ups, tolerance, angle_tolerance_deg, name, style,
         knots = np.array([theta[a] for a, _, _, _ in pieces] + [theta[-1]])
         splits = []
         residual = np.zeros(n)
+        if smooth:
+            residual = _pchip_residual(theta, s, pieces, knots, is_closed)
         for g, (a, b, _, _) in enumerate(pieces):
-            span = s[b] - s[a]
-            frac = (s[a:b + 1] - s[a]) / span
-            residual[a:b + 1] = theta[a:b + 1] - (knots[g] + (knots[g + 1] - knots[g]) * frac)
+            if not smooth:
+                frac = (s[a:b + 1] - s[a]) / (s[b] - s[a])
+                residual[a:b + 1] = theta[a:b + 1] - (knots[g] + (knots[g + 1] - knots[g])
+                                                      * frac)
             if b - a > 1:
                 worst = int(np.argmax(np.abs(residual[a + 1:b]))) + a + 1
                 if abs(residual[worst]) > tol_rad:
                     splits.append((g, worst))
-        if not splits or rounds >= MAX_ROUNDS:
+        if not splits or rounds >= (MAX_SMOOTH_ROUNDS if smooth else MAX_ROUNDS):
             break
         new = []
         at = dict(splits)
@@ -419,7 +474,8 @@ def _fit_chain(points, fronts, ups, tolerance, angle_tolerance_deg, name, style,
                 new.append(piece)
         pieces = new
     return {"pieces": pieces, "knots": knots, "theta": theta, "residual": residual, "s": s,
-            "tangent": tangent, "ref": ref, "rounds": rounds}
+            "tangent": tangent, "ref": ref, "rounds": rounds, "smooth": smooth,
+            "worst": float(np.abs(residual).max())}
 
 
 def roll_kinks(s: np.ndarray, theta: np.ndarray, tol_rad: float) -> list[tuple[int, float, float]]:
@@ -449,6 +505,21 @@ def roll_kinks(s: np.ndarray, theta: np.ndarray, tol_rad: float) -> list[tuple[i
         if quiet:
             out.append((i, float(a), float(theta[i] + slope[i - 1] * a * h[i])))
     return out
+
+
+def rate_jumps_at_rows(s: np.ndarray, theta: np.ndarray, tol_rad: float) -> int:
+    """How many rows the roll rate jumps at: the slope of the sampled roll changes there by
+    ``D`` with ``|D| h >= tol_rad`` (``h`` the row spacing) while it changes by less than a
+    tenth of that at both neighbours. A smooth roll (PCHIP, continuous roll rate) changes its
+    slope gradually from row to row; a linear roll's key point on a row does not, and PCHIP
+    through rows there would miss the roll between them by up to about ``|D| h / 4``."""
+    h = np.diff(s)
+    change = np.diff(np.diff(theta) / h)
+    if len(change) < 3:
+        return 0
+    mid = np.abs(change[1:-1])
+    quiet = (np.abs(change[:-2]) < 0.1 * mid) & (np.abs(change[2:]) < 0.1 * mid)
+    return int(np.sum(quiet & (mid * h[2:-1] >= tol_rad)))
 
 
 def _insert_kinks(points, fronts, ups, s, theta, kinks):

@@ -14,9 +14,11 @@ short segments and curvature saw-teeth. This module instead (``docs/interchange.
    ``1/sigma_p``) and "the tangent is parallel to Front", ``(I - f f^T) S'(u) = 0`` (weight
    ``1/sigma_f``), so the positions fix the tangent where their chords are better than Front
    (dense rows) and Front where they are not (sparse rows). A penalty on the coefficients'
-   third differences, chosen by generalized cross-validation (:func:`_penalized`) but never
-   below a bound that smooths the same length at any row spacing (:func:`_least_penalty`),
-   takes out the noise. A circuit is a periodic spline. The rows' parameters are then
+   third differences takes out the noise; its weight grows with the rows per metre
+   (:func:`_penalty`), so the fit is the same smoother of the track, which waves shorter than
+   ``2 pi`` :data:`SMOOTHING_M` it removes, from rows at any spacing (a penalty chosen by
+   cross-validation smooths less where there are more rows, and the ride then depends on the
+   export spacing). A circuit is a periodic spline. The rows' parameters are then
    re-estimated by projecting each row onto the curve (arc length there) and the spline is
    fitted again, twice;
 3. **fits the roll** (:func:`fit_roll`): the signed angle of each row's Up about the tangent,
@@ -44,25 +46,16 @@ KNOT_SPACING_M = 1.0
 MIN_ROWS_FOR_NOISE = 24
 #: Order of the differences the noise is estimated from.
 DIFF_ORDER = 6
-#: The centreline fit smooths away at least waves shorter than ``2 pi`` times this (m),
-#: whatever the row spacing (:func:`_least_penalty`).
-SMOOTHING_M = 0.5
-#: The same for the roll (m): rolls change over longer stretches than the centreline bends, and
-#: the rider at the heartline feels the roll's second derivative.
-ROLL_SMOOTHING_M = 2.0
-#: Order of the differences the smoothing penalty acts on (3: the jerk of the curve).
+#: The centreline fit smooths away waves shorter than about ``2 pi`` times this (m), whatever
+#: the row spacing (:func:`_penalty`): long enough that 2 m rows with 0.2 deg / 1 mm noise ride
+#: like 0.1 m rows (measured, docs/interchange.md).
+SMOOTHING_M = 1.0
+#: The same for the roll (m): a rider at the heartline feels the roll's second derivative, and
+#: the track interpolates the key values by PCHIP, whose roll acceleration zig-zags by about
+#: ``1.5 h roll''^2 / roll'`` over key points ``h`` apart (docs/interchange.md).
+ROLL_SMOOTHING_M = 3.0
+#: Order of the differences the smoothing penalties act on (3: the jerk of the curve).
 PENALTY_ORDER = 3
-#: Points of the log-penalty grid searched for the least GCV score (over GCV_DECADES decades
-#: above the least penalty), and the golden-section steps that refine the best one.
-GCV_GRID = 9
-GCV_DECADES = 8
-GOLDEN_STEPS = 8
-#: Random probes of the trace estimate (seeded: the fit is deterministic).
-TRACE_PROBES = 8
-#: Independent observations per row of the centreline fit: 3 position components and 2 of
-#: the tangent before the rows are projected onto the curve, 2 + 2 after.
-OBS_FIRST = 5.0
-OBS_PROJECTED = 4.0
 #: Gauss-Legendre nodes per span for arc lengths.
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(8)
 
@@ -162,8 +155,11 @@ class _Basis:
         return BSpline(self.t, self.extended(coef), 3, extrapolate=False)
 
     def penalty(self):
-        """:func:`difference_operator` on the coefficients."""
-        return difference_operator(self.n_coef, self.periodic)
+        """The roughness operator on the coefficients: :func:`difference_operator` on a
+        circuit, :func:`jerk_operator` on a clamped (open) spline."""
+        if self.periodic:
+            return difference_operator(self.n_coef, True)
+        return jerk_operator(self.t, self.h)
 
 
 def _eval(basis: _Basis, coef: np.ndarray, u: np.ndarray, nu: int = 0) -> np.ndarray:
@@ -188,85 +184,41 @@ def _arc_lengths(basis: _Basis, coef: np.ndarray, u: np.ndarray) -> tuple[np.nda
     return laps * total + at_knot[span] + 0.5 * (u - a) * (sp @ _GL_W), total
 
 
-def _penalized(normal, rough, rhs: np.ndarray, chi2, n_obs: float, least: float,
-               order: np.ndarray | None = None, around: float | None = None,
-               reuse: bool = False) -> tuple[np.ndarray, float]:
-    """Solve ``(normal + lam rough) x = rhs`` for the penalty ``lam >= least`` with the least
-    generalized cross-validation score ``n_obs chi2(x) / (n_obs - edf)^2`` (Craven & Wahba;
-    ``edf = tr((normal + lam rough)^-1 normal)`` is the fit's effective number of parameters,
-    by Hutchinson's estimator with :data:`TRACE_PROBES` seeded probes, so the result is
-    deterministic): a grid of :data:`GCV_GRID` values over :data:`GCV_DECADES` decades (or,
-    given ``around``, an earlier ``log lam``, three values a decade apart there; with
-    ``reuse``, just that one), then golden-section search around the best. Returns the
-    solution and its ``log lam``; ``order`` is a permutation of
-    the unknowns that makes the matrix banded (factorized without pivoting)."""
+def _penalized(normal, rough, rhs: np.ndarray, lam: float,
+               order: np.ndarray | None = None) -> np.ndarray:
+    """Solve ``(normal + lam rough) x = rhs`` (one sparse LU factorization); ``order`` is a
+    permutation of the unknowns that makes the matrix banded (to the wrap of a circuit), which
+    is then factorized in that order without pivoting."""
     from scipy.sparse.linalg import splu
 
-    size = normal.shape[0]
-    banded = order is not None
-    order = np.arange(size) if order is None else order
-    normal = normal.tocsc()[order][:, order].tocsc()
-    rough = rough.tocsc()[order][:, order].tocsc()
-    rhs = rhs[order]
-    back = np.argsort(order)
-    probes = np.random.default_rng(0).choice([-1.0, 1.0], size=(size, TRACE_PROBES))
-    pushed = normal @ probes
-
-    def gcv(log_lam):
-        # banded (to the wrap of a circuit) in this order: no reordering, no pivoting
-        matrix = (normal + math.exp(log_lam) * rough).tocsc()
-        lu = splu(matrix, permc_spec="NATURAL", diag_pivot_thresh=0.0,
-                  options={"SymmetricMode": True}) if banded else splu(matrix)
-        x = lu.solve(rhs)
-        edf = float(np.sum(probes * lu.solve(pushed))) / TRACE_PROBES
-        return n_obs * chi2(x[back]) / max(n_obs - edf, 1.0) ** 2, x[back]
-
-    floor = math.log(least)
-    if reuse:
-        return gcv(around)[1], around
-    if around is None:
-        grid = floor + np.linspace(0.0, math.log(10.0) * GCV_DECADES, GCV_GRID)
-    else:  # near an earlier choice: a decade either way
-        grid = np.maximum(around + math.log(10.0) * np.array([-1.0, 0.0, 1.0]), floor)
-    scores = [gcv(g) for g in grid]
-    k = int(np.argmin([sc for sc, _ in scores]))
-    # refine around the best grid point by golden-section search
-    lo, hi = grid[max(k - 1, 0)], grid[min(k + 1, len(grid) - 1)]
-    best = scores[k] + (grid[k],)
-    g = (math.sqrt(5.0) - 1.0) / 2.0
-    a, b = hi - g * (hi - lo), lo + g * (hi - lo)
-    fa, fb = gcv(a) + (a,), gcv(b) + (b,)
-    for _ in range(GOLDEN_STEPS):
-        if fa[0] < fb[0]:
-            hi, b, fb = b, a, fa
-            a = hi - g * (hi - lo)
-            fa = gcv(a) + (a,)
-        else:
-            lo, a, fa = a, b, fb
-            b = lo + g * (hi - lo)
-            fb = gcv(b) + (b,)
-    for cand in (fa, fb):
-        if cand[0] < best[0]:
-            best = cand
-    return best[1], best[2]
+    matrix = (normal + lam * rough).tocsc()
+    if order is None:
+        return splu(matrix).solve(rhs)
+    matrix = matrix[order][:, order].tocsc()
+    x = splu(matrix, permc_spec="NATURAL", diag_pivot_thresh=0.0,
+             options={"SymmetricMode": True}).solve(rhs[order])
+    return x[np.argsort(order)]
 
 
-def _least_penalty(n_rows: int, n_span: int, knot_spacing: float,
-                   smoothing: float = 1.0) -> float:
-    """The smallest penalty (in units of one row's weight): rows per span times
-    ``(smoothing / knot_spacing) ** 6``. The third difference of the coefficients is about
-    ``knot_spacing ** 3`` times the third derivative, so this penalty passes a wave of
-    wavelength ``w`` by about ``1 / (1 + (2 pi smoothing / w) ** 6)``: waves shorter than
-    ``2 pi smoothing`` are smoothed away at any row spacing."""
-    return max(n_rows / n_span, 1e-3) * (smoothing / knot_spacing) ** (2 * PENALTY_ORDER)
+def _penalty(n_rows: int, n_span: int, knot_spacing: float, smoothing: float,
+             order: int | None = None) -> float:
+    """The penalty weight (in units of one row's weight): rows per span times
+    ``(smoothing / knot_spacing) ** (2 order)``. The ``order``-th difference of the
+    coefficients is about ``knot_spacing ** order`` times the ``order``-th derivative and the
+    rows weigh in by their number per metre, so the fit passes a wave of wavelength ``w`` by
+    about ``1 / (1 + (2 pi smoothing / w) ** (2 order))`` *whatever the row spacing*: the fit
+    is the same linear smoother of the rows (the same bias on the track's features) from
+    0.1 m rows as from 2 m rows, and only the noise left in it shrinks with more rows."""
+    order = PENALTY_ORDER if order is None else order
+    return max(n_rows / n_span, 1e-3) * (smoothing / knot_spacing) ** (2 * order)
 
 
-def difference_operator(n: int, periodic: bool):
+def difference_operator(n: int, periodic: bool, order: int | None = None):
     """Sparse :data:`PENALTY_ORDER`-th difference operator on ``n`` coefficients (wrapping
     on a circuit)."""
     from scipy import sparse
 
-    k = PENALTY_ORDER
+    k = PENALTY_ORDER if order is None else order
     stencil = np.array([(-1.0) ** (k - j) * math.comb(k, j) for j in range(k + 1)])
     rows = n if periodic else max(n - k, 0)
     r = np.repeat(np.arange(rows), k + 1)
@@ -276,13 +228,33 @@ def difference_operator(n: int, periodic: bool):
     return sparse.csr_matrix((np.tile(stencil, rows), (r, c)), shape=(rows, n))
 
 
+def jerk_operator(t: np.ndarray, scale: float):
+    """Sparse operator from the coefficients of a cubic spline on the knot vector ``t`` to
+    ``scale ** 3`` times its (constant) third derivative on every knot span of positive
+    length. On uniform knots ``scale`` apart it is the third difference of the coefficients;
+    at the clamped ends of an open track it is the curve's true jerk, where third differences
+    of the coefficients (whose Greville abscissae bunch there) would bend the ends."""
+    from scipy import sparse
+
+    ops = None
+    for k in (3, 2, 1):  # the derivative's coefficients: k (c[i+1] - c[i]) / (t[i+k+1] - t[i+1])
+        n = len(t) - 2 * (3 - k) - k - 1
+        knots = t[3 - k:len(t) - (3 - k)]
+        gap = knots[k + 1:n + k] - knots[1:n]
+        scale_i = np.divide(k, gap, out=np.zeros_like(gap), where=gap > 0)
+        rows = np.arange(n - 1)
+        d = sparse.csr_matrix((np.concatenate([-scale_i, scale_i]),
+                               (np.concatenate([rows, rows]), np.concatenate([rows, rows + 1]))),
+                              shape=(n - 1, n))
+        ops = d if ops is None else d @ ops
+    spans = np.diff(t[3:len(t) - 3]) > 0
+    return (scale ** 3) * ops.tocsr()[np.flatnonzero(spans)]
+
+
 def _solve_positions(basis: _Basis, u: np.ndarray, points: np.ndarray, fronts: np.ndarray,
-                     w_p: float, w_f: float, obs_per_row: float,
-                     around: float | None = None, reuse: bool = False
-                     ) -> tuple[np.ndarray, float]:
+                     w_p: float, w_f: float) -> np.ndarray:
     """Weighted penalized least squares for the ``[n_coef, 3]`` coefficients (module
-    docstring), the penalty chosen by :func:`_penalized` (``obs_per_row`` observations per
-    row, at least :func:`_least_penalty` with :data:`SMOOTHING_M`)."""
+    docstring), the penalty :func:`_penalty` with :data:`SMOOTHING_M`."""
     from scipy import sparse
 
     b0 = basis.matrix(u)
@@ -299,20 +271,10 @@ def _solve_positions(basis: _Basis, u: np.ndarray, points: np.ndarray, fronts: n
             blocks[a][b] = block + gram if a == b else block
     normal = sparse.bmat(blocks, format="csc")
     rhs = (w_p * w_p) * np.concatenate([b0.T @ points[:, a] for a in range(3)])
-    big0 = sparse.block_diag([b0] * 3, format="csr")
-    big1 = sparse.block_diag([b1] * 3, format="csr")
-
-    def chi2(x):
-        pos = (big0 @ x).reshape(3, -1).T - points
-        der = (big1 @ x).reshape(3, -1).T
-        der = der - np.sum(der * fronts, axis=1)[:, None] * fronts
-        return float(w_p * w_p * np.sum(pos * pos) + w_f * w_f * np.sum(der * der))
-
     interleaved = (np.arange(3)[None] * n + np.arange(n)[:, None]).ravel()
-    x, log_lam = _penalized(normal, rough, rhs, chi2, obs_per_row * len(u),
-                            _least_penalty(len(u), basis.n_span, basis.h, SMOOTHING_M),
-                            interleaved, around, reuse)
-    return np.stack([x[a * n:(a + 1) * n] for a in range(3)], axis=1), log_lam
+    x = _penalized(normal, rough, rhs, _penalty(len(u), basis.n_span, basis.h, SMOOTHING_M),
+                   interleaved)
+    return np.stack([x[a * n:(a + 1) * n] for a in range(3)], axis=1)
 
 
 def _project(basis: _Basis, coef: np.ndarray, u: np.ndarray, points: np.ndarray) -> np.ndarray:
@@ -361,12 +323,10 @@ def fit_centreline(points: np.ndarray, fronts: np.ndarray, periodic: bool,
     chord = np.linalg.norm(np.diff(points, axis=0), axis=1)
     u = np.concatenate([[0.0], np.cumsum(chord)])
     length = float(u[-1]) + (float(np.linalg.norm(points[0] - points[-1])) if periodic else 0.0)
-    basis = coef = log_lam = None
+    basis = coef = None
     for rnd in range(3):
         basis = _Basis(length, n_spans(length, knot_spacing, periodic), periodic)
-        coef, log_lam = _solve_positions(basis, u, points, fronts, 1.0 / sigma_p,
-                                         1.0 / sigma_f, OBS_FIRST if rnd == 0 else
-                                         OBS_PROJECTED, log_lam, rnd == 1)
+        coef = _solve_positions(basis, u, points, fronts, 1.0 / sigma_p, 1.0 / sigma_f)
         if rnd == 2:
             break
         u = _project(basis, coef, u, points)
@@ -391,7 +351,7 @@ def bezier_segments(basis: _Basis, coef: np.ndarray) -> np.ndarray:
 
 
 def fit_roll(s: np.ndarray, theta: np.ndarray, knots_s: np.ndarray, periodic: bool,
-             sigma_u: float, lap_roll: float = 0.0):
+             lap_roll: float = 0.0):
     """The smoothed absolute roll (rad), a function of arc length, from the measured roll
     ``theta`` at arc lengths ``s``; ``knots_s`` are the key points' arc lengths (first 0, last
     the track's length). The import samples it at the key points.
@@ -399,9 +359,8 @@ def fit_roll(s: np.ndarray, theta: np.ndarray, knots_s: np.ndarray, periodic: bo
     A penalized least-squares cubic spline in arc length with a knot at every key point
     (clamped; on a circuit periodic on top of ``lap_roll * s / L``, the roll a lap must gain
     for the frame to close exactly, so no up vector steps where the circuit closes);
-    the penalty on third differences is chosen by :func:`_penalized`, at least
-    :func:`_least_penalty` with :data:`ROLL_SMOOTHING_M`. ``sigma_u`` (rad) scales the
-    residual (the GCV choice does not depend on it).
+    the penalty on third differences is :func:`_penalty` with :data:`ROLL_SMOOTHING_M`,
+    the same smoother at any row spacing.
     """
     from scipy import sparse
     from scipy.interpolate import BSpline
@@ -418,21 +377,14 @@ def fit_roll(s: np.ndarray, theta: np.ndarray, knots_s: np.ndarray, periodic: bo
     m = BSpline.design_matrix(np.minimum(x, length), t, 3).tocoo()
     cols = m.col % n_coef if periodic else m.col
     design = sparse.csr_matrix((m.data, (m.row, cols)), shape=(len(x), n_coef))
-    pen = difference_operator(n_coef, periodic)
+    pen = difference_operator(n_coef, True) if periodic else \
+        jerk_operator(t, length / n_span)
     trend = lap_roll * x / length if periodic else np.zeros_like(x)
     theta = theta - trend
     gram = (design.T @ design).tocsc()
     rough = (pen.T @ pen).tocsc()
-    rhs = design.T @ theta
-
-    sigma = max(sigma_u, NOISE_FLOOR_RAD)
-
-    def chi2(c):
-        r = design @ c - theta
-        return float(r @ r) / (sigma * sigma)
-
-    coef, _ = _penalized(gram, rough, rhs, chi2, float(len(x)),
-                         _least_penalty(len(x), n_span, length / n_span, ROLL_SMOOTHING_M))
+    coef = _penalized(gram, rough, design.T @ theta,
+                      _penalty(len(x), n_span, length / n_span, ROLL_SMOOTHING_M))
     spline = BSpline(t, coef[np.arange(n_span + 3) % n_coef] if periodic else coef, 3,
                      extrapolate=False)
 
@@ -504,7 +456,7 @@ def fit_noisy(points: np.ndarray, fronts: np.ndarray, ups: np.ndarray, closing: 
         n_t = int(table.n_samples[0])
         gap = float(_signed(table.up[0, n_t - 1:n_t], table.up[0, :1], table.tangent[0, :1])[0])
         lap_roll = gap + 2.0 * math.pi * round((theta[-1] - theta[0] - gap) / (2.0 * math.pi))
-    smooth = fit_roll(s, theta, knots_s, periodic, noise[2], lap_roll)
+    smooth = fit_roll(s, theta, knots_s, periodic, lap_roll)
     values = smooth(knots_s)
     if periodic:
         values[-1] = values[0] + lap_roll
