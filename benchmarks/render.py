@@ -9,6 +9,7 @@ in the same run; the first frame (compilation or offline-cache load) is timed se
                                 [--llvmpipe]
     python benchmarks/render.py --track default [--frames 60] [--lod 0 auto] [--llvmpipe]
     python benchmarks/render.py --pipeline [--track default] [--pipeline-frames 30 120]
+                                [--scenes bare full] [--no-llvmpipe]
 
 ``--llvmpipe`` adds Mesa's software OpenGL (moderngl, EGL standalone context; not a tcoaster
 dependency) drawing the same triangles with the same shading, interleaved with the others, and
@@ -28,8 +29,12 @@ frames (made by :func:`tcoaster.render.render_stills`), interleaved; the differe
 ``N2 - N1`` frames is the marginal cost per frame (start-up cancels). Three scenes: ``bare``
 (``--lod 0 --no-world --no-hud --no-train``), ``full`` (textured world, HUD, train, LOD
 auto) and ``full, flat world`` (the same with the style's textures off: the old world). Then one render is profiled: ffmpeg's CPU time (children rusage) and the wall time of
-the render thread's steps. (A Mesa llvmpipe + x264 loop is not part of it: moderngl is not
-installed on the measuring machine.)
+the render thread's steps. On the ``bare`` scene the same run also times the issue's Mesa
+llvmpipe + x264 loop, interleaved with the others (moderngl, EGL; skipped with a line when
+missing, or with ``--no-llvmpipe``): the mesh the command draws, the matrices its
+``--dump-cameras`` file holds, Lambert shading (:data:`LLVMPIPE_FS`), each frame read back
+and written by the same :class:`tcoaster.render.video.FrameWriter`; its marginal ms/frame
+and the coverage IoU of its last frame against the command's. ``--scenes`` picks scenes.
 """
 from __future__ import annotations
 
@@ -344,6 +349,47 @@ def _timed_encode(out, frames, w, h):
     return time.perf_counter() - t0
 
 
+def _gl_bare_frames(track, n, w, h, start, dump):
+    """What the ``bare`` command draws, for the llvmpipe loop: ``(scene arrays, LOD-0
+    indices, [(view, proj)] * n, shading opts)``. The cameras are the matrices a
+    ``render_ride(..., dump_cameras=dump)`` of ``n`` frames wrote (``--dump-cameras``); the
+    mesh is the command's scene without world and train at LOD 0."""
+    import json
+
+    from tcoaster.render import ride
+    from tcoaster.render.scene import RideScene, TrackPath
+    from tcoaster.geometry import build_table
+    from tcoaster.render.mesh import build_track_mesh
+
+    ride.render_ride(track, dump.replace(".json", ".mp4"), frames=n, size=(w, h), start=start,
+                     progress=False, quiet=True, dump_cameras=dump,
+                     **PIPELINE_SCENES["bare"])
+    with open(dump) as fh:
+        cams = [(np.array(c["view"]), np.array(c["proj"])) for c in json.load(fh)]
+    trk = ride._load_track(track)
+    sty = ride._style(None, trk)
+    table = build_table(trk, ds=0.05)
+    scene = RideScene(build_track_mesh(table, sty), TrackPath(table), world=False, n_cars=0)
+    idx = scene.indices(level=0)
+    opts = dict(sun_dir=ride.SUN_DIR, sun_intensity=ride.SUN_INTENSITY, ambient=ride.AMBIENT,
+                fog=scene.fog(), background=((0.0, 0.0, 0.0), (0.0, 0.0, 0.0)),
+                cull_backfaces=sty.backface_culling)
+    return (scene.vertices, scene.normals, scene.colors), idx, cams, opts
+
+
+def _timed_llvmpipe(gl, idx, cams, out, n, w, h):
+    """Wall seconds of the llvmpipe + x264 loop: ``n`` frames drawn by Mesa llvmpipe
+    (Lambert shading, :data:`LLVMPIPE_FS`), read back and written by the same
+    :class:`tcoaster.render.video.FrameWriter` (ffmpeg/libx264 ``veryfast``) as RGB."""
+    from tcoaster.render.video import FrameWriter
+
+    t0 = time.perf_counter()
+    with FrameWriter(out, w, h, 30.0, quiet=True) as writer:
+        for view, proj in cams[:n]:
+            writer.write(gl(view, idx, proj))
+    return time.perf_counter() - t0
+
+
 class _Profile:
     """Wall time spent in the named functions of one render (wrapped for the run)."""
 
@@ -382,7 +428,8 @@ class _Profile:
             setattr(owner, name, fn)
 
 
-def pipeline(track: str, w: int, h: int, n1: int, n2: int, start: float, repeats: int) -> None:
+def pipeline(track: str, w: int, h: int, n1: int, n2: int, start: float, repeats: int,
+             llvmpipe: bool = True, scenes=None) -> None:
     """Marginal ms per frame of the whole render command (``render_ride`` to ``.mp4``,
     frames ``n2 - n1`` more) and of the encoder alone on the same frames, interleaved
     (command, encoder, command, encoder, ...), then where one render's time went."""
@@ -390,24 +437,36 @@ def pipeline(track: str, w: int, h: int, n1: int, n2: int, start: float, repeats
     import resource
     import tempfile
 
+    from tcoaster.render import video
     from tcoaster.render.ride import render_stills
 
     print(f"pipeline: {track}, {w}x{h}, frames {n1} and {n2} from ride time {start:g} s, "
-          f"{repeats} interleaved repeats; libx264 veryfast yuv420p (imageio-ffmpeg)")
+          f"{repeats} interleaved repeats; libx264 veryfast yuv420p (imageio-ffmpeg), "
+          f"threads {video.X264_THREADS or 'default'}")
     tmp = tempfile.mkdtemp()
     out = os.path.join(tmp, "p.mp4")
     for name, opts in PIPELINE_SCENES.items():
+        if scenes and name not in scenes:
+            continue
         if opts.get("style") == "flat":
             opts = dict(opts, style=_flat_style(track))
         stills = render_stills(track, start + np.arange(n2) / 30.0, size=(w, h),
                                **{k: v for k, v in opts.items()})
         _timed_render(track, out, 2, w, h, start, opts)           # compile / cache load
+        gl = None
+        if name == "bare" and llvmpipe:
+            vnc, idx, gl_cams, gl_opts = _gl_bare_frames(track, n2, w, h, start,
+                                                         os.path.join(tmp, "cams.json"))
+            gl = llvmpipe_renderer(vnc + (idx,), w, h, gl_cams[0][1], gl_opts)
         cmd = {n1: [], n2: []}
         enc = {n1: [], n2: []}
+        glt = {n1: [], n2: []}
         for _ in range(repeats):
             for n in (n1, n2):
                 cmd[n].append(_timed_render(track, out, n, w, h, start, opts))
                 enc[n].append(_timed_encode(out, stills[:n], w, h))
+                if gl is not None:
+                    glt[n].append(_timed_llvmpipe(gl, idx, gl_cams, out, n, w, h))
         d = n2 - n1
         cm = [1e3 * (b - a) / d for a, b in zip(cmd[n1], cmd[n2])]
         em = [1e3 * (b - a) / d for a, b in zip(enc[n1], enc[n2])]
@@ -417,6 +476,17 @@ def pipeline(track: str, w: int, h: int, n1: int, n2: int, start: float, repeats
               f"encoder alone {min(em):.1f}-{max(em):.1f} ms/frame, ratio "
               f"{min(ratios):.2f}-{max(ratios):.2f}x (per repeat: "
               + ", ".join(f"{r:.2f}" for r in ratios) + ")")
+        if gl is not None:
+            gm = [1e3 * (b - a) / d for a, b in zip(glt[n1], glt[n2])]
+            print(f"    llvmpipe + x264 loop (same mesh, --dump-cameras matrices, writer): "
+                  f"{min(gm):.1f}-{max(gm):.1f} ms/frame, ratio to the encoder "
+                  + ", ".join(f"{g / e:.2f}" for g, e in zip(gm, em))
+                  + "; speed of the command vs the loop (loop / command) "
+                  + ", ".join(f"{g / c:.2f}x" for g, c in zip(gm, cm)))
+            a = np.any(gl(gl_cams[-1][0], idx, gl_cams[-1][1]) > 0, axis=2)
+            b = np.any(stills[n2 - 1] > 0, axis=2)
+            print(f"    same picture: coverage IoU of frame {n2 - 1}, llvmpipe vs the command's "
+                  f"{(a & b).sum() / max((a | b).sum(), 1):.5f}")
         before = resource.getrusage(resource.RUSAGE_CHILDREN)
         with _Profile() as prof:
             t = _timed_render(track, out, n2, w, h, start, opts)
@@ -449,7 +519,17 @@ def main() -> None:
                     metavar=("N1", "N2"), help="the two video lengths of --pipeline")
     ap.add_argument("--start", type=float, default=30.0, help="--pipeline's ride time (s)")
     ap.add_argument("--repeats", type=int, default=2, help="--pipeline's interleaved repeats")
+    ap.add_argument("--scenes", nargs="+", default=None, choices=list(PIPELINE_SCENES),
+                    help="--pipeline's scenes (default all)")
+    ap.add_argument("--no-llvmpipe", action="store_true",
+                    help="--pipeline without the llvmpipe + x264 loop on the bare scene")
+    ap.add_argument("--x264-threads", type=int, default=None,
+                    help="--pipeline: libx264 -threads (tcoaster.render.video.X264_THREADS)")
     args = ap.parse_args()
+    if args.x264_threads is not None:
+        from tcoaster.render import video
+
+        video.X264_THREADS = args.x264_threads
     if args.configs is None:
         args.configs = ["atomic:32"] if args.track else ["atomic:32", "tiled:32", "tiled:16"]
     arch = runtime.init(args.arch)
@@ -461,7 +541,7 @@ def main() -> None:
           f"ssaa {args.ssaa}")
     if args.pipeline:
         pipeline(args.track or "default", w, h, *args.pipeline_frames, args.start,
-                 args.repeats)
+                 args.repeats, llvmpipe=not args.no_llvmpipe, scenes=args.scenes)
         return
     if args.track:
         vnc, runs, opts, info = track_frames(args.track, args.frames, w, h, args.lod)

@@ -124,6 +124,30 @@ def test_writer_frames_survive_buffer_reuse(tmp_path):
     assert means[0] < 20 and means[1] > 235 and means[2] < 20 and means[3] > 235
 
 
+def test_writer_x264_threads(tmp_path, monkeypatch):
+    """``video.X264_THREADS`` (the pipeline benchmark's ``--x264-threads``) reaches ffmpeg as
+    ``-threads N`` and the video still decodes frame for frame."""
+    from tcoaster.render import video
+
+    monkeypatch.setattr(video, "X264_THREADS", 1)
+    seen = []
+    popen = video.subprocess.Popen
+    monkeypatch.setattr(video.subprocess, "Popen",
+                        lambda cmd, **kw: seen.append(cmd) or popen(cmd, **kw))
+    out = tmp_path / "t.mp4"
+    with FrameWriter(str(out), 32, 16, 10, quiet=True) as w:
+        for v in (0, 255, 0):
+            w.write(np.full((16, 32, 3), v, np.uint8))
+    cmd = seen[0]
+    assert cmd[cmd.index("-threads") + 1] == "1" and cmd.index("-threads") > cmd.index("-i")
+    cap = cv2.VideoCapture(str(out))
+    n = 0
+    while cap.read()[0]:
+        n += 1
+    cap.release()
+    assert n == 3
+
+
 # -- scene and cameras -----------------------------------------------------------------------------
 def test_onride_track_below_horizon(tmp_path):
     out = tmp_path / "on.png"

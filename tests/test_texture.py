@@ -75,6 +75,42 @@ def test_nearest_and_bilinear_texels_at_pixels(design):
                                                                                img[1, 2])
 
 
+def test_bilinear_weights_are_rounded_to_1_4096(design):
+    """The documented rule of a bilinear fetch (docs/rendering.md, "Bilinear weights in
+    1/4096"): along a black-white-black... row of texels, a pixel whose sample lies at
+    fraction ``fx`` between a black and a white texel centre shows ``255 wx / 4096``
+    (rounded) with ``wx = round(4096 fx)``, the blend of integer weights; the float blend
+    ``255 fx`` differs from it in a few per cent of the pixels. Both the 8-sample groups
+    (width 64) and the single samples (a 60-wide image's last 4 columns) follow it."""
+    img = np.zeros((2, 2, 3), np.uint8)
+    img[:, 1] = 255                                          # texel column 1 white
+    for w in (W, 60):
+        h = 48
+        view, proj = screen_camera(w, h)
+        # u affine in the pixel point (px, py): 0.25 + px a + py b, v = 0.5 (one texel row)
+        a, b = 1.0 / (0.731 * w), 1.0 / (3.17 * h)
+        def u_at(px, py):
+            return 0.25 + px * a + py * b
+        scene = quad([(0, 0, 0), (w, 0, 0), (w, h, 0), (0, h, 0)],
+                     [(u_at(0, h), 0.5), (u_at(w, h), 0.5), (u_at(w, 0), 0.5),
+                      (u_at(0, 0), 0.5)])
+        ts = TextureSet([Texture.from_image("bw", img, filter="bilinear")])
+        out = draw(Rasterizer(w, h, design=design), scene, view, proj, ts)[..., 0].astype(int)
+        ys, xs = np.mgrid[0:h, 0:w] + 0.5
+        x = u_at(xs, ys) * 2 - 0.5                           # texel coordinate
+        i0 = np.floor(x).astype(int)
+        fx = x - i0
+        wx = np.floor(4096 * fx + 0.5)
+        t0, t1 = 255 * (i0 % 2), 255 * ((i0 + 1) % 2)
+        exact = (t0 * (4096 - wx) + t1 * wx) / 4096          # the integer blend, in levels
+        clear = np.abs(exact - np.floor(exact) - 0.5) > 0.005  # not on a rounding boundary
+        want = np.floor(exact + 0.5).astype(int)
+        floats = np.floor(t0 * (1 - fx) + t1 * fx + 0.5).astype(int)
+        assert np.abs(out - want).max() <= 1
+        assert np.mean(out[clear] == want[clear]) > 0.998, w
+        assert np.mean(floats[clear] != want[clear]) > 0.004  # the rule is not the float one
+
+
 def ground_view(w, h):
     view = look_at((0.0, 1.0, 0.0), (0.0, 0.75, -10.0))      # low over y = 0, looking ahead
     return view, perspective(60.0, w / h, 0.1, 500.0)

@@ -25,6 +25,9 @@ from ..errors import OptionError, TcoasterError
 from ..atomic import atomic_write_bytes, temp_path
 
 KINDS = ("mp4", "pattern", "png")
+#: libx264's ``-threads`` for ``.mp4`` (None: ffmpeg's default, 1.5 per core plus lookahead
+#: threads); ``benchmarks/render.py --pipeline --x264-threads N`` measures other values.
+X264_THREADS: int | None = None
 
 
 def output_kind(path: str) -> str:
@@ -145,6 +148,8 @@ class FrameWriter:
                        "-an", "-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2", "-c:v", "libx264",
                        "-preset", "veryfast", "-pix_fmt", "yuv420p", "-movflags", "+faststart",
                        "-f", "mp4", self._tmp]
+                if X264_THREADS is not None:
+                    cmd[-3:-3] = ["-threads", str(int(X264_THREADS))]
                 self._proc = subprocess.Popen(cmd, stdin=subprocess.PIPE,
                                               stdout=subprocess.DEVNULL,
                                               stderr=subprocess.PIPE)
