@@ -16,8 +16,9 @@ import numpy as np
 from ..geometry.table import TrackTable
 
 STATION_IDS = (4, 5)
-#: Bisection steps of the chord solve (the bracket shrinks by 2^-40 of a car length).
-CHORD_BISECTIONS = 40
+#: Most iterations of the chord solve (:func:`chord_back_offsets`; 3-5 are needed on a smooth
+#: track, bisections of a car length reach 1e-12 of it in 40).
+CHORD_NEWTON_STEPS = 100
 #: Box-filter width (m) of the roll rate and its derivative in the heartline g-forces, on a
 #: track with linear roll (roll-rate jumps at its key points).
 FRAME_SMOOTHING_M = 1.0
@@ -129,40 +130,93 @@ def hermite_position(geo: np.ndarray, ds: float, length: float, closed: bool,
     return p
 
 
+def hermite_derivative(geo: np.ndarray, ds: float, length: float, closed: bool,
+                       s: np.ndarray) -> np.ndarray:
+    """d/ds of :func:`hermite_position` at arc lengths ``s`` of one track, ``[..., 3]`` (the
+    end tangents outside ``[0, length]`` of an open track)."""
+    n = geo.shape[0]
+    s = np.asarray(s, dtype=np.float64)
+    sw = s - length * np.floor(s / length) if closed else np.clip(s, 0.0, length)
+    i = np.clip(np.floor(sw / ds).astype(np.int64), 0, n - 2)
+    w = ((sw - i * ds) / ds)[..., None]
+    w2 = w * w
+    d = ((6.0 * w2 - 6.0 * w) / ds * geo[i, 0:3] + (3.0 * w2 - 4.0 * w + 1.0) * geo[i, 3:6]
+         + (-6.0 * w2 + 6.0 * w) / ds * geo[i + 1, 0:3] + (3.0 * w2 - 2.0 * w) * geo[i + 1, 3:6])
+    if not closed:
+        d = np.where((s < 0.0)[..., None], geo[0, 3:6], d)
+        d = np.where((s > length)[..., None], geo[n - 1, 3:6], d)
+    return d
+
+
 def chord_back_offsets(geo: np.ndarray, ds: float, length: float, closed: bool, n: int,
-                       car_length: float) -> np.ndarray:
+                       car_length: float, max_iterations: int | None = None) -> np.ndarray:
     """Chord method (thesis 5.6.2): arc distance ``delta_i`` behind a front point at sample
     ``i`` to the first point at Euclidean distance ``car_length`` (m), ``[n]``.
 
-    The back point is searched backwards in steps of a quarter car length from ``car_length``
-    (a chord is never longer than its arc) and refined by bisection.
+    Safeguarded Newton on ``f(x) = |P(s - x) - P(s)| - car_length`` from ``x = car_length``
+    (a chord is never longer than its arc, so ``f <= 0`` there): while the chord grows
+    concavely with ``x`` -- any curve, until it turns back on itself within a car length --
+    the Newton steps approach the first root from below and never pass it. A step that
+    would leave the bracket known so far, or meets ``f' <= 0.001``, is replaced by a
+    bisection of the bracket, or by a quarter-car step back while no point at
+    ``>= car_length`` is known. An element stops when its step is below
+    ``1e-12 car_length`` (3-5 evaluations on bundled tracks); where the chord at
+    ``x = car_length`` is within 1e-12 m of it (a straight car length), the answer is
+    ``car_length`` exactly. The kernel
+    :func:`tcoaster.kernels.chord.kernel_chord_back` runs the same iteration per element.
     """
+    if max_iterations is None:
+        max_iterations = CHORD_NEWTON_STEPS
     s_f = np.arange(n, dtype=np.float64) * ds
     s_f[-1] = length
     p_f = hermite_position(geo, ds, length, closed, s_f)
-
-    def dist(delta):
-        return np.linalg.norm(hermite_position(geo, ds, length, closed, s_f - delta) - p_f,
-                              axis=-1)
-
+    x = np.full(n, float(car_length))
     lo = np.zeros(n)
-    hi = np.full(n, car_length)
-    found = dist(hi) >= car_length - 1e-12
-    step = 0.25 * car_length
-    for _ in range(64):
-        if found.all():
+    hi = np.full(n, -1.0)  # no point at chord >= car_length known yet
+    live = np.ones(n, dtype=bool)
+    for it in range(int(max_iterations)):
+        idx = np.nonzero(live)[0]
+        if idx.size == 0:
             break
-        nxt = hi + step
-        ok = dist(nxt) >= car_length
-        lo = np.where(found, lo, hi)
-        hi = np.where(found, hi, nxt)
-        found = found | ok
-    for _ in range(CHORD_BISECTIONS):
-        mid = 0.5 * (lo + hi)
-        far = dist(mid) >= car_length
-        hi = np.where(far, mid, hi)
-        lo = np.where(far, lo, mid)
-    return hi
+        xi = x[idx]
+        d = hermite_position(geo, ds, length, closed, s_f[idx] - xi) - p_f[idx]
+        dq = hermite_derivative(geo, ds, length, closed, s_f[idx] - xi)
+        r = np.sqrt((d * d).sum(-1))
+        f = r - car_length
+        li, hii = lo[idx], hi[idx]
+        up = f >= 0.0
+        hii = np.where(up & ((hii < 0.0) | (xi < hii)), xi, hii)
+        li = np.where(~up & (xi > li), xi, li)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            fp = np.where(r > 0.0, -(d * dq).sum(-1) / np.where(r > 0.0, r, 1.0), 0.0)
+            xn = np.where(fp > 1e-3, xi - f / np.where(fp > 1e-3, fp, 1.0), xi)
+        newton = (fp > 1e-3) & (xn > li) & ((hii < 0.0) | (xn < hii))
+        xn = np.where(newton, xn, np.where(hii >= 0.0, 0.5 * (li + hii), xi + 0.25 * car_length))
+        done = np.abs(xn - xi) <= 1e-12 * car_length
+        if it == 0:  # a straight car length: the chord is the arc (exactly, up to rounding)
+            straight = f >= -1e-12
+            xn = np.where(straight, xi, xn)
+            done |= straight
+        x[idx], lo[idx], hi[idx] = xn, li, hii
+        live[idx[done]] = False
+    return x
+
+
+def chord_back_kernel(geo: np.ndarray, tk: np.ndarray, car_lengths: np.ndarray,
+                      back: np.ndarray) -> None:
+    """:func:`chord_back_offsets` of every track and car length of a run in one kernel
+    launch, written into ``back[K, n_lengths, S]`` (``geo[K, S, 12]`` and ``tk[K, 6]`` as
+    :func:`prepare` makes them)."""
+    from .. import runtime
+
+    runtime.ensure_init()
+    from ..kernels.chord import kernel_chord_back
+
+    if back.size == 0:
+        return
+    kernel_chord_back(np.ascontiguousarray(geo), np.ascontiguousarray(tk),
+                      np.ascontiguousarray(car_lengths, dtype=np.float64), CHORD_NEWTON_STEPS,
+                      back)
 
 
 def train_back_table(prep: dict, car: np.ndarray, n_cars: int) -> np.ndarray:
@@ -244,6 +298,24 @@ def _smooth(a: np.ndarray, ds: float, closed: bool, width: float) -> np.ndarray:
     return a[idx].mean(axis=1)
 
 
+def curvature_rate_width(width: float, car_lengths) -> float:
+    """The box width (m) of the curvature rates ``ku'``, ``kb'`` in the heartline and seat
+    g-forces: the track's roll-rate width ``width`` or the train's shortest car length,
+    whichever is longer.
+
+    A rigid car body's pitch and yaw follow the chord between its wheel assemblies, so its
+    angular acceleration is the curvature's change across the car, ``(k(s + L/2) -
+    k(s - L/2)) / L``: the box average of ``k'`` over the car length ``L``. Where curvature
+    steps -- at every key point of a G1 track drawn with the thesis's editor, whose segments
+    meet with equal tangents but not equal curvature -- the point-frame model would put an
+    impulse ``h v^2 dk`` into the longitudinal (and, off centre, lateral) g of a rider ``h``
+    above the track; averaged over the car it is ``h v^2 dk / L`` spread over ``L``
+    (``docs/physics.md``, "G-forces").
+    """
+    lengths = [float(x) for x in np.atleast_1d(car_lengths)]
+    return max(float(width), min(lengths)) if lengths else float(width)
+
+
 def frame_smoothing(track, smoothing: float = FRAME_SMOOTHING_M) -> float:
     """The roll-rate smoothing width (m) of ``track`` in the heartline terms: ``smoothing``
     with linear roll, at most :data:`SMOOTH_ROLL_SMOOTHING_M` with ``rollInterpolation
@@ -254,7 +326,8 @@ def frame_smoothing(track, smoothing: float = FRAME_SMOOTHING_M) -> float:
 
 
 def heartline_terms(ku: np.ndarray, kb: np.ndarray, tau: np.ndarray, ds: float, closed: bool,
-                    width: float = FRAME_SMOOTHING_M) -> list[np.ndarray]:
+                    width: float = FRAME_SMOOTHING_M, rate_width: float | None = None
+                    ) -> list[np.ndarray]:
     """Frame projections of ``u' = du/ds`` and ``u'' = d2u/ds2`` for the heartline, ``[5][S]``.
 
     With the frame equations ``t' = ku u + kb b``, ``u' = -ku t + tau b``,
@@ -275,23 +348,31 @@ def heartline_terms(ku: np.ndarray, kb: np.ndarray, tau: np.ndarray, ds: float, 
     tau_s = _smooth(tau, ds, closed, width)
     ku_s = _smooth(ku, ds, closed, width)
     dtau = _smooth(_periodic_gradient(tau_s, ds, closed), ds, closed, width)
-    dku = _smooth(_periodic_gradient(ku_s, ds, closed), ds, closed, width)
+    dku = _smooth(_periodic_gradient(ku_s, ds, closed), ds, closed,
+                  width if rate_width is None else rate_width)
     return [-ku, tau_s, -dku - tau_s * kb, -(ku * ku + tau_s * tau_s), dtau - ku * kb]
 
 
 def prepare(table: TrackTable, car_lengths: np.ndarray,
-            smoothing: float = FRAME_SMOOTHING_M) -> dict[str, np.ndarray]:
+            smoothing: float = FRAME_SMOOTHING_M, backend: str = "kernel"
+            ) -> dict[str, np.ndarray]:
     """Kernel-ready geometry of every track of ``table`` for the given distinct car lengths.
 
     ``smoothing`` (m) is the averaging window of the roll rate in the heartline terms
     (:func:`heartline_terms`) of tracks with linear roll; tracks with
     ``rollInterpolation smooth`` use at most :data:`SMOOTH_ROLL_SMOOTHING_M`; 0 turns it off.
+    ``backend`` ``"kernel"`` finds the chord back offsets of every track at once in
+    :func:`tcoaster.kernels.chord.kernel_chord_back` (Taichi initialized on first use);
+    ``"numpy"`` runs :func:`chord_back_offsets` per track (the NumPy twins' pure-NumPy path).
+    The two agree to rounding.
 
     Returns a dict with ``geo[K,S,12]``, ``sc[K,S,11]``, ``samp_seg[K,S]`` (int32),
     ``back[K,n_lengths,S]``, ``tk[K,6]``, ``seg_start[K,G+1]``, ``seg_beh[K,G]`` (int32),
     ``seg_par[K,G,4]``, ``run_end[K,G]``, ``n_seg[K]`` (int32); layouts in
     :mod:`tcoaster.kernels.physics`.
     """
+    if backend != "numpy":
+        return _prepare_kernel(table, car_lengths, smoothing)
     k_count, s_max = table.position.shape[:2]
     geo = np.zeros((k_count, s_max, 12))
     sc = np.zeros((k_count, s_max, 11))
@@ -314,7 +395,8 @@ def prepare(table: TrackTable, car_lengths: np.ndarray,
         kb = (kap * b).sum(-1)
         width = frame_smoothing(table.tracks[k], smoothing)
         cols = [table.position[k, :n, 1], t[:, 1], ku, kb, u[:, 1], b[:, 1],
-                *heartline_terms(ku, kb, (du_raw * b).sum(-1), ds, closed, width)]
+                *heartline_terms(ku, kb, (du_raw * b).sum(-1), ds, closed, width,
+                                 curvature_rate_width(width, car_lengths))]
         sc[k, :n] = np.stack(cols, axis=-1)
         for j, cl in enumerate(car_lengths):
             back[k, j, :n] = chord_back_offsets(geo[k, :n], ds, float(table.length[k]), closed,
@@ -332,6 +414,53 @@ def prepare(table: TrackTable, car_lengths: np.ndarray,
         "seg_beh": np.ascontiguousarray(table.seg_behavior, dtype=np.int32),
         "seg_par": np.ascontiguousarray(table.seg_params), "run_end": run_end,
         "n_seg": np.ascontiguousarray(table.n_segments, dtype=np.int32),
+    }
+
+
+def _track_numbers(table: TrackTable) -> np.ndarray:
+    """``tk[K, 6]``: ds, length, closed, n_samples, 1 / ds, 1 / length of every track."""
+    return np.ascontiguousarray(np.stack(
+        [table.ds, table.length, table.closed.astype(np.float64),
+         table.n_samples.astype(np.float64), 1.0 / table.ds, 1.0 / table.length], axis=-1))
+
+
+def _prepare_kernel(table: TrackTable, car_lengths: np.ndarray, smoothing: float) -> dict:
+    """:func:`prepare` in two kernel launches (:func:`tcoaster.kernels.prep.kernel_prep_rows`,
+    :func:`tcoaster.kernels.chord.kernel_chord_back`) instead of NumPy per track."""
+    from .. import runtime
+
+    runtime.ensure_init()
+    from ..kernels import train as kt
+    from ..kernels.prep import kernel_prep_rows
+
+    k_count, s_max = table.position.shape[:2]
+    tk = _track_numbers(table)
+    half = np.array([int(round(0.5 * frame_smoothing(table.tracks[k], smoothing)
+                               / float(table.ds[k]))) for k in range(k_count)], dtype=np.int32)
+    half_rate = np.array([int(round(0.5 * curvature_rate_width(
+        frame_smoothing(table.tracks[k], smoothing), car_lengths) / float(table.ds[k])))
+        for k in range(k_count)], dtype=np.int32)
+    geo = np.zeros((k_count, s_max, 12))
+    rows = np.zeros((k_count, s_max, kt.NSC_ROW))
+    c = np.ascontiguousarray
+    kernel_prep_rows(c(table.position), c(table.tangent), c(table.up), c(table.binormal),
+                     c(table.curvature), tk, half, half_rate, c(table.segment, dtype=np.int32),
+                     c(table.seg_start), c(table.seg_behavior, dtype=np.int32),
+                     c(table.n_segments, dtype=np.int32), geo, rows,
+                     np.zeros((k_count, s_max, 4)))
+    back = np.zeros((k_count, len(car_lengths), s_max))
+    chord_back_kernel(geo, tk, car_lengths, back)
+    run_end = np.zeros(table.seg_behavior.shape)
+    for k in range(k_count):
+        run_end[k] = station_run_end(table.seg_behavior[k], table.seg_start[k],
+                                     int(table.n_segments[k]), float(table.length[k]),
+                                     bool(table.closed[k]))
+    return {
+        "geo": geo, "sc": rows[..., :kt.NSC], "sc_rows": rows.reshape(k_count * s_max, kt.NSC_ROW),
+        "samp_seg": c(table.segment, dtype=np.int32), "back": back, "tk": tk,
+        "seg_start": c(table.seg_start), "seg_beh": c(table.seg_behavior, dtype=np.int32),
+        "seg_par": c(table.seg_params), "run_end": run_end,
+        "n_seg": c(table.n_segments, dtype=np.int32),
     }
 
 
