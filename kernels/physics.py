@@ -22,15 +22,20 @@ Array layouts (all float64 unless marked int32; ``K`` tracks, ``S`` samples, ``V
   ``n_seg[K]`` int32;
 * ``car[MAX_CARS, 4]``: length-table index, gap after the car (m), wheel sets, unused;
 * ``vtrack[V]``, ``vncar[V]`` int32; ``vpar[V, NVP]`` (``VP_*``); ``vmass[V, MAX_CARS]`` (kg);
+* ``seat[max(n_seats, 1), 2]``: each seat's offset (left, up) from the track (m);
+  ``seat_dkb[K * S]`` (``[1]`` without seats): ``d kb / ds`` per sample (1/m^2), rows as ``sc``;
 * ``cfg[NCFG]`` (``CFG_*``); ``state[V, NST]`` (``ST_*``); ``acc[V, NACC]`` (``AC_*``);
 * ``gst[V, MAX_CARS + 1, 7]``: velocity-difference memory (previous heartline point, previous
   half-step velocity, previous midpoint), slot ``MAX_CARS`` = car 0 at the track;
-* ``trace[V, R, NTR]``: trace rows of this launch (``TR_*``), NaN where none was written.
+* ``sacc[V, max(n_seats, 1), NSA]``: per-seat g extremes and airtime (``SA_*``);
+* ``trace[V, R, NTR]``: trace rows of this launch (``TR_*``), NaN where none was written;
+* ``g_record[V, R, 4 + n_cars (3 + 3 n_seats)]``: the g record of this launch (``[1, 1, 1]``
+  without ``--g-filter``), NaN where none was written.
 
 The host passes them in four groups (``tcoaster.physics``): the track tables ``geo .. n_seg``
-(:class:`~tcoaster.kernels.train.TrackTables`), the train and variants ``car .. vmass``
+(:class:`~tcoaster.kernels.train.TrackTables`), the train and variants ``car .. seat_dkb``
 (:class:`~tcoaster.kernels.train.VariantTables`), the run numbers ``cfg .. row0``, and the
-run state ``state, acc, gst`` followed by this launch's ``trace``.
+run state ``state, acc, gst, sacc`` followed by this launch's ``trace`` and ``g_record``.
 
 A step is a sequence of named stages (``ti.func``, inlined by Taichi, so the kernel compiles
 to one loop as if written in one piece), each reading and updating a few local structs:
@@ -90,15 +95,19 @@ Step = ti.types.struct(s_old=ti.f64, v_old=ti.f64, s_int=ti.f64, v_pred=ti.f64,
 def kernel_simulate(geo: f64_3d, sc: vsc_1d, samp_seg: i32_2d, chain: f64_3d, tk: vtk_1d,
                     seg_start: f64_2d, seg_beh: i32_2d, seg_par: f64_3d, run_end: f64_2d,
                     n_seg: i32_1d, car: f64_2d, vtrack: i32_1d, vncar: i32_1d, vpar: vvp_1d,
-                    vmass: vms_1d, cfg: f64_1d, n_steps: ti.i32, n_total: ti.i64,
-                    every: ti.i64, row0: ti.i64, state: f64_2d, acc: f64_2d, gst: f64_3d,
-                    trace: f64_3d):
+                    vmass: vms_1d, seat: f64_2d, seat_dkb: f64_1d, cfg: f64_1d, n_steps: ti.i32,
+                    n_total: ti.i64, every: ti.i64, row0: ti.i64, g_every: ti.i64,
+                    g_row0: ti.i64, state: f64_2d, acc: f64_2d, gst: f64_3d, sacc: f64_3d,
+                    trace: f64_3d, g_record: f64_3d):
     """Advance every variant by up to ``n_steps`` steps (never past step ``n_total``).
 
     Serial in time, parallel over variants ``i_v``; ``state``/``acc``/``gst`` are read at the
     start and written back at the end, so consecutive launches continue the same run.
     ``every > 0`` writes a trace row every ``every`` steps into ``trace[i_v, row - row0]``,
-    and one at the step where the variant ends (or reaches ``n_total``) into the next row.
+    and one at the step where the variant ends (or reaches ``n_total``) into the next row;
+    ``g_every > 0`` the same into ``g_record[i_v, row - g_row0]`` every ``g_every`` steps
+    (:func:`~tcoaster.kernels.train.func_record_gforces`; not at a step that ran off or was
+    unstable), the g series that ``--g-filter`` filters.
     Step counts are 64-bit.
     One pass over the cars per step in the common case: the forces and analytic g-forces at
     the new state are evaluated together and reused as the next step's initial forces. The
@@ -109,7 +118,8 @@ def kernel_simulate(geo: f64_3d, sc: vsc_1d, samp_seg: i32_2d, chain: f64_3d, tk
     """
     track = ti.static(TrackTables(geo, sc, samp_seg, chain, tk, seg_start, seg_beh, seg_par,
                                   run_end, n_seg))
-    train = ti.static(VariantTables(car, vtrack, vncar, vpar, vmass))
+    train = ti.static(VariantTables(car, vtrack, vncar, vpar, vmass, seat,
+                                    seat_dkb))
     for i_v0 in range(vtrack.shape[0]):
         const = func_constants(i_v0 & ROW_MASK, track, train, cfg)
         ride = func_load_ride(state, const.i_v)
@@ -126,8 +136,17 @@ def kernel_simulate(geo: f64_3d, sc: vsc_1d, samp_seg: i32_2d, chain: f64_3d, tk
                         func_constrain(ride, memo, step, const, track, train, cfg)
                 func_count_step(ride, totals, step, const)
                 if step.event != END_RAN_OFF and step.event != END_UNSTABLE:
-                    func_step_gforces(ride, totals, memo, step, const, track, train, cfg, gst)
+                    func_step_gforces(ride, totals, memo, step, const, track, train, cfg, gst,
+                                      sacc)
                 func_end_run(ride, step, const, cfg)
+                if g_every > 0 and step.event != END_RAN_OFF and step.event != END_UNSTABLE \
+                        and (ride.steps % g_every == 0 or ride.done == 1
+                             or ride.steps == n_total):
+                    g_row = (ride.steps + g_every - 1) // g_every - 1 - g_row0
+                    if g_row >= 0 and g_row < g_record.shape[1]:
+                        func_record_gforces(ride.steps * const.dt, ride.s, ride.v, ride.a_t,
+                                            vec3(ride.gv0, ride.gl0, ride.glo0), const.i_v,
+                                            const.k, track, train, cfg, g_record, g_row)
                 if every > 0 and (ride.steps % every == 0 or ride.done == 1
                                   or ride.steps == n_total):
                     func_write_trace_row(ride, memo, const, track, train, every, row0,
@@ -471,10 +490,12 @@ def func_count_step(ride: ti.template(), totals: ti.template(), step: ti.templat
 @ti.func
 def func_step_gforces(ride: ti.template(), totals: ti.template(), memo: ti.template(),
                       step: ti.template(), const: ti.template(), track: ti.template(),
-                      train: ti.template(), cfg: ti.template(), gst: ti.template()):
+                      train: ti.template(), cfg: ti.template(), gst: ti.template(),
+                      sacc: ti.template()):
     """The step's g-forces (the kept pass; the last ones of a train waiting in place; a pass
-    of their own; or the velocity differences) folded into the totals; the new state's energy
-    becomes due."""
+    of their own; or the velocity differences) folded into the totals, and with seats the
+    seats' (:func:`func_seat_pass`, at the step's final ``(s, v, a_t)``, the arguments of the
+    step's analytic g); the new state's energy becomes due."""
     if step.need_g == 1 and not const.g_difference:
         if ride.phase == PH_WAITING and memo.gw_ok == 1 and ride.s == memo.s_gw \
                 and ride.v == 0.0 and ride.a_t == 0.0:
@@ -505,6 +526,13 @@ def func_step_gforces(ride: ti.template(), totals: ti.template(), memo: ti.templ
         ride.gv0 = step.g[14]
         ride.gl0 = step.g[15]
         ride.glo0 = step.g[16]
+        if cfg[CFG_NSEAT] > 0.5:
+            g_seat = func_seat_pass(ride.s, ride.v, ride.a_t, const.dt, const.i_v, const.k,
+                                    track, train, cfg, sacc)
+            if cfg[CFG_TRACE_SEAT] > 0.5:
+                ride.gv0 = g_seat[0]
+                ride.gl0 = g_seat[1]
+                ride.glo0 = g_seat[2]
     memo.s_e = ride.s
     memo.v_e = ride.v
     memo.e_dirty = 1

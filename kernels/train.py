@@ -42,10 +42,18 @@ VP_MU, VP_CDA, VP_G, VP_V0, VP_S0, VP_BOOST, VP_BRAKE, VP_LIFT, VP_H, VP_MASS = 
 NVP = 10
 assert vvp_1d.dtype.n == NVP and vms_1d.dtype.n == MAX_CARS and vtk_1d.dtype.n == 6
 # run configuration
-# CFG_TRACE_G: where the trace's g columns are taken, 0 at the track, 1 at the heartline
+# CFG_TRACE_G: the factor on the heartline height of the trace's g columns (0: at the track or
+# at a seat, 1: at the heartline); CFG_NSEAT: seats per car (0: none, no seat work at all);
+# CFG_TRACE_SEAT: 1 if the trace's g columns are the first car's first seat
 (CFG_DT, CFG_RHO, CFG_WAIT, CFG_INTEGRATOR, CFG_FRICTION, CFG_GMETHOD, CFG_CONTINUE,
- CFG_TRACE_G) = range(8)
-NCFG = 8
+ CFG_TRACE_G, CFG_NSEAT, CFG_TRACE_SEAT) = range(10)
+NCFG = 10
+#: Most seats per car (``SimParams.seats``).
+MAX_SEATS = 16
+# per-seat accumulators sacc[V, n_seats, NSA]: max and min vertical, lateral and longitudinal g
+# over all cars at the seat, airtime (s, some car's vertical g < 0 there)
+SA_GV_MAX, SA_GV_MIN, SA_GL_MAX, SA_GL_MIN, SA_GLO_MAX, SA_GLO_MIN, SA_AIR = range(7)
+NSA = 7
 INT_SEMI, INT_RK4, INT_EULER = 0, 1, 2
 # state
 (ST_S, ST_V, ST_T, ST_PHASE, ST_TIMER, ST_TARGET, ST_LEFT, ST_NDISP, ST_SSTART, ST_END,
@@ -96,6 +104,8 @@ class VariantTables(NamedTuple):
     vncar: object  # [V] int32: cars of each variant
     vpar: object  # [V] rows of NVP: parameters VP_*
     vmass: object  # [V] rows of MAX_CARS: car masses (kg)
+    seat: object  # [max(n_seats, 1), 2]: each seat's (left, up) offset from the track (m)
+    seat_dkb: object  # [K * S] (func_row) with seats, else [1]: d kb / ds per sample (1/m^2)
 
 
 #: Track ``k``'s numbers (``tk[k]``) by name: sample spacing (m), length (m), closed (0/1),
@@ -330,6 +340,129 @@ def func_front_gforces(v: ti.f64, a_t: ti.f64, h: ti.f64, gravity: ti.f64, inv_g
                  (a_t * (1.0 + h * lv[SC_DUT]) + v2 * h * lv[SC_DDUT]
                   + gravity * lv[SC_TY]) * inv_g)
     return g
+
+
+@ti.func
+def func_seat_gforces(v: ti.f64, a_t: ti.f64, left: ti.f64, up: ti.f64, gravity: ti.f64,
+                      inv_g: ti.f64, lv: ti.template(), dkb: ti.f64) -> vec3:
+    """``(g_vert, g_lat, g_long)`` at the seat ``q = p + up u + left b`` (m) from a car's
+    interpolated scalars ``lv`` and ``kb' = dkb`` (1/m^2, interpolated ``seat_dkb``).
+
+    ``q'' = a_t (t + up u' + left b') + v^2 (t' + up u'' + left b'')`` with the frame
+    equations (``docs/physics.md``, "Seats"): ``b'.t = -kb``, ``b'.u = -tau``,
+    ``b''.t = -kb' + tau ku``, ``b''.u = -kb ku - tau' = -u''.b - 2 ku kb``,
+    ``b''.b = -(kb^2 + tau^2)``; the ``u`` terms are the heartline's.
+    """
+    v2 = v * v
+    ku = lv[SC_KU]
+    kb = lv[SC_KB]
+    tau = lv[SC_DUB]
+    gv = (v2 * (ku + up * lv[SC_DDUU] - left * (lv[SC_DDUB] + 2.0 * ku * kb))
+          - a_t * left * tau + gravity * lv[SC_UY]) * inv_g
+    gl = (v2 * (kb + up * lv[SC_DDUB] - left * (kb * kb + tau * tau))
+          + a_t * up * tau + gravity * lv[SC_BY]) * inv_g
+    glo = (a_t * (1.0 - up * ku - left * kb)
+           + v2 * (up * lv[SC_DDUT] + left * (tau * ku - dkb))
+           + gravity * lv[SC_TY]) * inv_g
+    return vec3(gv, gl, glo)
+
+
+@ti.func
+def func_seat_pass(s: ti.f64, v: ti.f64, a_t: ti.f64, dt: ti.f64, i_v: ti.i32, k: ti.i32,
+                   track: ti.template(), train: ti.template(), cfg: ti.template(),
+                   sacc: ti.template()) -> vec3:
+    """g at every seat of every car of the train at ``(s, v)`` with tangential acceleration
+    ``a_t``, folded into the seat accumulators ``sacc[i_v]`` (``SA_*``; airtime adds ``dt``
+    for each seat where some car's vertical g < 0); returns the first car's first seat's
+    g. A pass of its own over the cars (the same mass points and interpolation as
+    :func:`func_eval`), run once per step and only with seats, so the step without seats does
+    no seat work."""
+    tn = func_track_numbers(track, k)
+    gravity = train.vpar[i_v][VP_G]
+    inv_g = 1.0 / gravity
+    s0 = func_wrap(s, tn.length, tn.inv_length, tn.closed)
+    i0 = func_interval(s0, tn.inv_ds, tn.n)
+    w0 = (s0 - i0 * tn.ds) * tn.inv_ds
+    ncar = train.vncar[i_v]
+    ci = ti.Vector([0] * MAX_CARS, ti.i32)
+    cw = vec16(0.0)
+    csp = vec16(0.0)
+    csw = vec16(0.0)
+    func_car_points(s0, i0, w0, ncar, k, tn, track, train, ci, cw, csp, csw)
+    n_rows = track.samp_seg.shape[1]
+    n_seat = ti.cast(cfg[CFG_NSEAT], ti.i32)
+    negative = vec16(0.0)
+    first = vec3(0.0, 0.0, 0.0)
+    for c in range(ncar):
+        row = func_row(k, n_rows, ci[c])
+        r0 = track.sc[row]
+        w = cw[c]
+        lv = r0 + w * (track.sc[row + 1] - r0)
+        dkb = train.seat_dkb[row] + w * (train.seat_dkb[row + 1] - train.seat_dkb[row])
+        for j in range(n_seat):
+            g = func_seat_gforces(v, a_t, train.seat[j, 0], train.seat[j, 1], gravity, inv_g,
+                                  lv, dkb)
+            if c == 0 and j == 0:
+                first = g
+            for q in ti.static(range(3)):
+                if g[q] > sacc[i_v, j, 2 * q]:
+                    sacc[i_v, j, 2 * q] = g[q]
+                if g[q] < sacc[i_v, j, 2 * q + 1]:
+                    sacc[i_v, j, 2 * q + 1] = g[q]
+            if g[0] < 0.0:
+                negative[j] = 1.0
+    for j in range(n_seat):
+        sacc[i_v, j, SA_AIR] += negative[j] * dt
+    return first
+
+
+@ti.func
+def func_record_gforces(t: ti.f64, s: ti.f64, v: ti.f64, a_t: ti.f64, g0: ti.template(),
+                        i_v: ti.i32,
+                        k: ti.i32, track: ti.template(), train: ti.template(),
+                        cfg: ti.template(), rec: ti.template(), row: ti.i64):
+    """One row of the g record (``--g-filter``): ``rec[i_v, row]`` gets the time ``t`` (s,
+    column 0) and the trace's g ``g0`` (columns 1..3), then per car ``c`` from column
+    ``4 + c (3 + 3 n_seats)`` its heartline
+    ``(g_vert, g_lat, g_long)`` and each seat's (the formulas of :func:`func_car_gforces` and
+    :func:`func_seat_gforces`, at the same mass points and interpolation)."""
+    tn = func_track_numbers(track, k)
+    gravity = train.vpar[i_v][VP_G]
+    inv_g = 1.0 / gravity
+    h = train.vpar[i_v][VP_H]
+    s0 = func_wrap(s, tn.length, tn.inv_length, tn.closed)
+    i0 = func_interval(s0, tn.inv_ds, tn.n)
+    w0 = (s0 - i0 * tn.ds) * tn.inv_ds
+    ncar = train.vncar[i_v]
+    ci = ti.Vector([0] * MAX_CARS, ti.i32)
+    cw = vec16(0.0)
+    csp = vec16(0.0)
+    csw = vec16(0.0)
+    func_car_points(s0, i0, w0, ncar, k, tn, track, train, ci, cw, csp, csw)
+    n_rows = track.samp_seg.shape[1]
+    n_seat = ti.cast(cfg[CFG_NSEAT], ti.i32)
+    rec[i_v, row, 0] = t
+    for q in ti.static(range(3)):
+        rec[i_v, row, 1 + q] = g0[q]
+    v2 = v * v
+    for c in range(ncar):
+        idx = func_row(k, n_rows, ci[c])
+        r0 = track.sc[idx]
+        w = cw[c]
+        lv = r0 + w * (track.sc[idx + 1] - r0)
+        base = 4 + c * (3 + 3 * n_seat)
+        rec[i_v, row, base] = (v2 * (lv[SC_KU] + h * lv[SC_DDUU]) + gravity * lv[SC_UY]) * inv_g
+        rec[i_v, row, base + 1] = (a_t * h * lv[SC_DUB] + v2 * (lv[SC_KB] + h * lv[SC_DDUB])
+                                   + gravity * lv[SC_BY]) * inv_g
+        rec[i_v, row, base + 2] = (a_t * (1.0 + h * lv[SC_DUT]) + v2 * h * lv[SC_DDUT]
+                                   + gravity * lv[SC_TY]) * inv_g
+        if n_seat > 0:
+            dkb = train.seat_dkb[idx] + w * (train.seat_dkb[idx + 1] - train.seat_dkb[idx])
+            for j in range(n_seat):
+                g = func_seat_gforces(v, a_t, train.seat[j, 0], train.seat[j, 1], gravity,
+                                      inv_g, lv, dkb)
+                for q in ti.static(range(3)):
+                    rec[i_v, row, base + 3 + 3 * j + q] = g[q]
 
 
 @ti.func

@@ -43,16 +43,32 @@ def _frame(geo, ds, length, closed, s):
     return t, u, np.cross(u, t)
 
 
+def _smooth_binormal(table, geo, ds, length, closed, s):
+    """``b = u x t`` of the Hermite-interpolated up and tangent (the tangent's slopes: the
+    table's curvature vectors), orthonormalized: a C1 frame between the samples."""
+    n = geo.shape[0]
+    tk = np.concatenate([geo[:, 3:6], table.curvature[0, :n]], axis=1)
+    t = _hermite(tk, ds, length, closed, s, 0, 3)
+    u = _hermite(geo, ds, length, closed, s, 6, 9)
+    t /= np.linalg.norm(t, axis=1, keepdims=True)
+    u -= (u * t).sum(1, keepdims=True) * t
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    return np.cross(u, t)
+
+
 def heartline_mismatch(track, v0: float = 0.0, h: float = 1.1, every: float = 0.005,
-                       lag: int = 2, duration: float = 120.0) -> dict[str, np.ndarray]:
+                       lag: int = 2, duration: float = 120.0,
+                       left: float = 0.0, exclude=(1, 4, 5)) -> dict[str, np.ndarray]:
     """Kernel heartline g of the default train's first car (trace, ``trace_g="heartline"``)
     minus the second difference in time (over +-``lag`` rows) of the heartline point
     ``p + h u`` at that car's midpoint (the chord chain's, as the kernel's), plus gravity,
     projected on the frame; rows where the train runs freely (no lift, station or end) over
-    the whole difference window."""
+    the whole difference window. With ``left`` != 0 the same at the seat ``(left, h)``
+    (``trace_g="seat"``): the point ``p + h u + left b``."""
     table = build_table(track)
-    params = SimParams(trace_every=every, trace_g="heartline", heartline=h, initial_speed=v0,
-                       duration=duration)
+    seat = dict(trace_g="seat", seats=((left, h),)) if left else dict(trace_g="heartline")
+    params = SimParams(trace_every=every, heartline=h, initial_speed=v0, duration=duration,
+                       **seat)
     run = setup(table, Train(), params)  # the default train: its first car's chord chain
     n = int(table.n_samples[0])
     geo, chain = run.track.geo[0, :n], run.track.chain[0, :n, 0]
@@ -64,12 +80,14 @@ def heartline_mismatch(track, v0: float = 0.0, h: float = 1.1, every: float = 0.
     s = front - 0.5 * (chain[i] + w * (chain[i + 1] - chain[i]))  # the first car's midpoint
     x = _hermite(geo, ds, length, closed, s, 0, 3) + h * _hermite(geo, ds, length, closed, s,
                                                                    6, 9)
+    if left:
+        x = x + left * _smooth_binormal(table, geo, ds, length, closed, s)
     m = lag
     acc = (x[2 * m:] - 2 * x[m:-m] + x[:-2 * m]) / (m * every) ** 2
     acc[:, 1] += G
     t, u, b = _frame(geo, ds, length, closed, s[m:-m])
     beh, state = rows[:, COL["behavior"]], rows[:, COL["state"]]
-    free = (state == 0) & ~np.isin(beh, (1, 4, 5))  # moving, not on a lift or in a station
+    free = (state == 0) & ~np.isin(beh, exclude)  # moving, not on a lift or in a station
     free[1:] &= np.abs(np.diff(rows[:, COL["s"]])) < 1.0  # no lap wrap in the window
     window = np.ones(len(rows) - 2 * m, dtype=bool)
     for j in range(2 * m + 1):
@@ -124,3 +142,31 @@ def test_trace_g_chooses_the_place_of_the_trace_columns():
     cols = [COL["g_vert"], COL["g_lat"], COL["g_long"]]
     assert np.array_equal(track_g.trace_rows(0)[:, cols], zero_h.trace_rows(0)[:, cols])
     assert not np.allclose(track_g.trace_rows(0)[:, cols], at_h.trace_rows(0)[:, cols])
+
+
+@pytest.mark.parametrize("car_length", [2.0, 4.0])
+def test_a_curvature_step_reaches_the_heartline_spread_over_the_car(car_length):
+    """A level straight meeting a valley arc of radius R (G1, curvature steps by 1/R): the
+    heartline's longitudinal g peaks at ``h v^2 (1/R) / (L g)`` -- the rigid car's pitch
+    acceleration, the curvature's change across its length L (docs/physics.md, "G-forces") --
+    not at the point-frame impulse, whose sampled peak would grow as the box shrinks."""
+    import math
+
+    from conftest import arc_segments
+
+    from tcoaster import Segment, Track
+
+    radius, v, h = 25.0, 20.0, 1.1
+    lead = Segment((0.0, 1.0, 0.0), (10.0, 1.0, 0.0), (20.0, 1.0, 0.0), (30.0, 1.0, 0.0))
+    arc = arc_segments((30.0, 1.0 + radius, 0.0), radius, -math.pi / 2, -math.pi / 2 + 0.8, 4)
+    track = Track("step", (lead, *arc), roll_interpolation="smooth")
+    # one car: with more, the train's deceleration as its front climbs reaches the riders
+    # behind, on the level, as longitudinal g of its own
+    train = Train((Car(600.0, car_length, 0.3),))
+    params = SimParams(initial_speed=v, initial_position=12.0, rolling=0.0, drag=0.0,
+                       heartline=h)
+    res = simulate(track, train, params, duration=1.2).summary(0)
+    # the box is a whole number of samples: 41 x 5 cm for 2 m
+    box = (2 * round(0.5 * car_length / params.ds) + 1) * params.ds
+    expected = h * v * v / radius / box / G  # 0.88 g at L = 2 m, 0.44 g at 4 m
+    assert res["max_abs_g_long"] == pytest.approx(expected, rel=0.01)

@@ -62,11 +62,41 @@ def add_simulate_options(p: argparse.ArgumentParser) -> None:
                    help="time a train waits in a station, s (default 5)")
 
 
+def add_rider_options(p: argparse.ArgumentParser) -> None:
+    """``--seat`` and ``--g-filter``, shared by ``simulate`` and ``sweep`` (the commands whose
+    output reports them)."""
+    p.add_argument("--seat", action="append", default=None, metavar="LEFT,UP",
+                   help="also report g at this seat of every car: LEFT m from the track "
+                        "centre to the rider's left (negative: right), UP m along the track's "
+                        "up (repeatable, up to 16; --seat=-0.5,1.1 for a negative LEFT; "
+                        "docs/physics.md, 'Seats')")
+    p.add_argument("--g-filter", type=float, default=None, metavar="HZ",
+                   help="low-pass every reported g (summary, seats, trace) with a zero-phase "
+                        "4th-order Butterworth of cutoff HZ, as accelerometer data are "
+                        "filtered (docs/physics.md, 'Filtered g'; default: unfiltered)")
+
+
 def _positive(name: str, value: float, allow_zero: bool = False) -> None:
     ok = math.isfinite(value) and (value >= 0 if allow_zero else value > 0)
     if not ok:
         raise OptionError(f"--{name}: expected a number {'>=' if allow_zero else '>'} 0, "
                           f"found {value:g}")
+
+
+def parse_seats(texts) -> tuple:
+    """``--seat LEFT,UP`` values as ``(left, up)`` pairs (m); ``OptionError`` naming the
+    option for anything but two comma-separated numbers (ranges: :class:`SimParams`)."""
+    seats = []
+    for text in texts or ():
+        parts = str(text).split(",")
+        try:
+            if len(parts) != 2:
+                raise ValueError
+            seats.append((float(parts[0]), float(parts[1])))
+        except ValueError:
+            raise OptionError(f"--seat: expected LEFT,UP (two numbers in m, e.g. 0.5,1.1), "
+                              f"found {text!r}") from None
+    return tuple(seats)
 
 
 def build_inputs(args) -> tuple:
@@ -89,6 +119,9 @@ def build_inputs(args) -> tuple:
     if args.dt > args.duration:
         raise OptionError(f"--dt: expected at most --duration ({args.duration:g} s), "
                           f"found {args.dt:g}")
+    SimParams(seats=parse_seats(getattr(args, "seat", None)), g_method=args.g_method,
+              trace_g=getattr(args, "trace_g", "track"), dt=args.dt,
+              g_filter_hz=getattr(args, "g_filter", None))  # seats, filter: before any work
     track = read_track(resolve_track(args.track))
     train = Train.uniform(args.cars, args.car_mass, args.car_length, args.gap, args.wheel_sets)
     params = SimParams(rolling=args.rolling, drag=args.drag, gravity=args.gravity,
@@ -99,7 +132,9 @@ def build_inputs(args) -> tuple:
                        friction_model=args.friction_model, g_method=args.g_method,
                        station_wait=args.station_wait,
                        trace_every=getattr(args, "trace_every", 0.01),
-                       trace_g=getattr(args, "trace_g", "track"))
+                       trace_g=getattr(args, "trace_g", "track"),
+                       seats=parse_seats(getattr(args, "seat", None)),
+                       g_filter_hz=getattr(args, "g_filter", None))
     return track, train, params
 
 
@@ -148,15 +183,37 @@ def cmd_simulate(args) -> int:
     if args.json:
         print_json(summary)
     else:
-        units = {"ride_time_s": "s", "distance_m": "m", "max_speed_mps": "m/s",
-                 "min_speed_mps": "m/s", "airtime_s": "s", "energy_lost_j": "J"}
-        print(f"{track.name}: {summary['end_state']}")
-        for key, value in summary.items():
-            if key == "end_state":
-                continue
-            text = "n/a" if value is None else f"{value:.4g}"
-            print(f"  {key:<16} {text} {units.get(key, 'g')}")
+        print_summary_text(track.name, summary)
     return 0
+
+
+def print_summary_text(name: str, summary: dict) -> None:
+    """The text form of ``simulate``'s summary: one ``key value unit`` line per scalar, then
+    with seats one line per seat and the worst over the seats."""
+    units = {"ride_time_s": "s", "distance_m": "m", "max_speed_mps": "m/s",
+             "min_speed_mps": "m/s", "airtime_s": "s", "energy_lost_j": "J"}
+
+    def num(value) -> str:
+        return "n/a" if value is None else f"{value:.4g}"
+
+    print(f"{name}: {summary['end_state']}")
+    for key, value in summary.items():
+        if key in ("end_state", "seats", "seats_worst", "g_filter_hz"):
+            continue
+        print(f"  {key:<16} {num(value)} {units.get(key, 'g')}")
+    if "seats" in summary:
+        print("  seats (left,up m): vertical max/min, lateral max/min, longitudinal max/min g "
+              "over all cars; airtime s")
+        for seat in summary["seats"]:
+            print(f"    {seat['left']:g},{seat['up']:g}  {num(seat['max_g_vert'])}/"
+                  f"{num(seat['min_g_vert'])}  {num(seat['max_g_lat'])}/"
+                  f"{num(seat['min_g_lat'])}  {num(seat['max_g_long'])}/"
+                  f"{num(seat['min_g_long'])}  {num(seat['airtime_s'])} s")
+        worst = summary["seats_worst"]
+        print("  seats_worst      " + ", ".join(f"{k} {num(v)} g" for k, v in worst.items()))
+    if "g_filter_hz" in summary:
+        print(f"  g filtered: zero-phase 4th-order Butterworth low-pass, cutoff "
+              f"{summary['g_filter_hz']:g} Hz")
 
 
 def register(subparsers, add_arch: Callable[[argparse.ArgumentParser], None]) -> None:
@@ -167,13 +224,15 @@ def register(subparsers, add_arch: Callable[[argparse.ArgumentParser], None]) ->
                     "dynamic normal force, air drag, every segment behaviour) and print the "
                     "ride summary: extrema over all cars at the heartline.")
     add_simulate_options(p)
+    add_rider_options(p)
     p.add_argument("--trace", metavar="FILE.csv", default=None,
                    help="write t,s,v,a,x,y,z,g_vert,g_lat,g_long,energy,segment,behavior,state")
     p.add_argument("--trace-every", type=float, default=0.01,
                    help="seconds between trace rows (default 0.01)")
-    p.add_argument("--trace-g", choices=["track", "heartline"], default="heartline",
-                   help="where the trace's g columns are taken on the first car (default "
-                        "heartline, the summary's place)")
+    p.add_argument("--trace-g", choices=["track", "heartline", "seat"], default="heartline",
+                   help="where the trace's g columns are taken on the first car: at the track, "
+                        "the heartline (default, where the summary's main extremes are) or "
+                        "its first --seat")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     add_arch(p)
     p.set_defaults(func=cmd_simulate)
@@ -192,6 +251,7 @@ def add_sweep_parser(subparsers, add_arch) -> None:
                     "streamed to the file chunk by chunk (in this process, or on Ray "
                     "workers with --ray; the file is the same either way).")
     add_simulate_options(p)
+    add_rider_options(p)
     p.add_argument("--vary", action="append", default=[], metavar="NAME=START:STOP:COUNT",
                    help="a varied parameter (repeatable)")
     p.add_argument("--random", type=int, default=None, metavar="N",

@@ -27,8 +27,14 @@ MAX_CARS = 16
 INTEGRATORS = ("semi-implicit", "rk4", "euler")
 FRICTION_MODELS = ("dynamic", "thesis")
 G_METHODS = ("analytic", "difference")
-#: Where the trace's g columns are taken on the first car: at the track, or at the heartline.
-TRACE_G = ("track", "heartline")
+#: Where the trace's g columns are taken on the first car: at the track, at the heartline, or
+#: at its first seat (``SimParams.seats[0]``).
+TRACE_G = ("track", "heartline", "seat")
+#: Most seats per car (:attr:`SimParams.seats`).
+MAX_SEATS = 16
+#: Per-seat summary keys (``Results.seats[..., j]`` in this order, then ``left``/``up`` m).
+SEAT_KEYS = ("max_g_vert", "min_g_vert", "max_g_lat", "min_g_lat", "max_g_long",
+             "min_g_long", "airtime_s")
 END_STATES = ("running", "completed", "stalled", "ran_off_end", "timeout", "unstable")
 TRACE_STATES = ("moving", "stopped", "waiting") + END_STATES
 TRACE_COLUMNS = ("t", "s", "v", "a", "x", "y", "z", "g_vert", "g_lat", "g_long", "energy",
@@ -49,6 +55,13 @@ RANGES = {
     "trace_every": (1e-5, 1e7, "s"), "air_density": (0.0, 100.0, "kg/m^3"),
     "station_wait": (0.0, 1e6, "s"), "chunk_seconds": (1e-5, 1e5, "s"),
 }
+#: The same for the numbers whose option is not ``--`` + a :class:`SimParams` field's name: a
+#: seat's offsets (``--seat LEFT,UP``, ``SimParams.seats``) and the g filter's cutoff
+#: (``--g-filter``, ``SimParams.g_filter_hz``).
+OPTION_RANGES = {
+    "seat_left": (-5.0, 5.0, "m"), "seat_up": (-10.0, 10.0, "m"),
+    "g_filter_hz": (1e-3, 1e4, "Hz"),
+}
 #: Most trace rows of one run (variants x rows; 14 float64 each: 2.2 GB).
 MAX_TRACE_ROWS = 20_000_000
 
@@ -56,8 +69,9 @@ MAX_TRACE_ROWS = 20_000_000
 def check_range(name: str, value, option: str | None = None) -> None:
     """Raise :class:`~tcoaster.errors.OptionError` unless every ``value`` (a number or an
     array) is finite and within :data:`RANGES` ``[name]``; the message names ``option``
-    (default ``--name-with-dashes``)."""
-    lo, hi, unit = RANGES[name]
+    (default ``--name-with-dashes``); ``name`` is a key of :data:`RANGES` or
+    :data:`OPTION_RANGES`."""
+    lo, hi, unit = RANGES[name] if name in RANGES else OPTION_RANGES[name]
     arr = np.asarray(value, dtype=np.float64)
     bad = ~(np.isfinite(arr) & (arr >= lo) & (arr <= hi))
     if bad.any():
@@ -150,8 +164,13 @@ class SimParams:
     ``air_density`` (kg/m^3), ``station_wait`` (s), ``continue_after_end`` (keep simulating
     after completed/stalled; the first end state is reported), ``chunk_seconds`` (simulated
     seconds per kernel launch), ``trace_every`` (s between trace rows), ``trace_g`` (where the
-    trace's g columns are taken on the first car: ``track`` or ``heartline``), ``ds`` (sample
-    spacing when a Track is given). Every number has a range (:data:`RANGES`).
+    trace's g columns are taken on the first car: ``track``, ``heartline`` or ``seat``, its
+    first seat), ``ds`` (sample spacing when a Track is given), ``seats`` (a tuple of up to
+    :data:`MAX_SEATS` ``(left, up)`` offsets in m from the track centre, ``left`` along the
+    binormal ``b`` to the rider's left, ``up`` along the track's up ``u``: the g at each seat of
+    each car is reported in ``Results.seats``; empty: none, and no seat work),
+    ``g_filter_hz`` (None, or the cutoff in Hz of the zero-phase low-pass applied to every
+    reported g, :mod:`tcoaster.physics.gfilter`). Every number has a range (:data:`RANGES`).
     """
 
     rolling: float = 0.015
@@ -175,6 +194,8 @@ class SimParams:
     trace_every: float = 0.01
     trace_g: str = "track"
     ds: float = 0.05
+    seats: tuple = ()
+    g_filter_hz: float | None = None
 
     def __post_init__(self) -> None:
         _check(self.integrator in INTEGRATORS,
@@ -195,6 +216,33 @@ class SimParams:
             check_range("initial_position", self.initial_position)
         _check(self.dt <= self.duration, f"--dt: expected at most --duration "
                f"({self.duration:g} s), found {self.dt:g}")
+        object.__setattr__(self, "seats", _check_seats(self.seats))
+        _check(self.trace_g != "seat" or bool(self.seats),
+               "--trace-g: 'seat' needs at least one --seat")
+        _check(not self.seats or self.g_method == "analytic",
+               "--seat: needs --g-method analytic (the difference method has no seats)")
+        if self.g_filter_hz is not None:
+            check_range("g_filter_hz", self.g_filter_hz, "--g-filter")
+            _check(self.g_method == "analytic", "--g-filter: needs --g-method analytic")
+            from .gfilter import record_every
+
+            record_every(float(self.g_filter_hz), self.dt)  # below the record's Nyquist
+
+
+def _check_seats(seats) -> tuple:
+    """``seats`` as a tuple of ``(left, up)`` float pairs, each within :data:`RANGES`
+    (``OptionError`` naming ``--seat``)."""
+    try:
+        pairs = tuple((float(left), float(up)) for left, up in seats)
+    except (TypeError, ValueError):
+        raise OptionError(f"--seat: expected (left, up) pairs of numbers, found "
+                          f"{seats!r}") from None
+    _check(len(pairs) <= MAX_SEATS, f"--seat: expected at most {MAX_SEATS} seats, found "
+           f"{len(pairs)}")
+    for left, up in pairs:
+        check_range("seat_left", left, "--seat LEFT")
+        check_range("seat_up", up, "--seat UP")
+    return pairs
 
 
 @dataclass
@@ -243,7 +291,10 @@ class Results:
     (station dispatches), ``final_position_m`` (unwrapped s), ``final_speed_mps``.
     ``trace`` is ``[n_variants, n_rows, 14]`` (columns :data:`TRACE_COLUMNS`) or None; rows a
     variant did not reach are NaN. ``state`` is the raw final kernel state ``[n_variants, 20]``
-    (layout ``ST_*`` in :mod:`tcoaster.kernels.train`).
+    (layout ``ST_*`` in :mod:`tcoaster.kernels.train`). With ``g_filter_hz`` (Hz) every g
+    value (summary, seats, trace) is of the filtered g. With seats (``SimParams.seats``,
+    listed in ``seat_positions`` as ``(left, up)`` m), ``seats[n_variants, n_seats, 7]`` holds
+    each seat's extremes over all cars, :data:`SEAT_KEYS` (g; airtime s; NaN: no sample).
     """
 
     end_state: np.ndarray
@@ -262,6 +313,9 @@ class Results:
     final_speed_mps: np.ndarray
     trace: np.ndarray | None = None
     state: np.ndarray | None = field(default=None, repr=False)
+    seats: np.ndarray | None = None
+    seat_positions: tuple = ()
+    g_filter_hz: float | None = None
 
     @property
     def n_variants(self) -> int:
@@ -277,13 +331,41 @@ class Results:
         for key in SUMMARY_KEYS[1:]:
             value = float(getattr(self, key)[i])
             out[key] = value if math.isfinite(value) else None
+        if self.seat_positions:
+            out.update(self.seat_summary(i))
+        if self.g_filter_hz is not None:
+            out["g_filter_hz"] = float(self.g_filter_hz)
         return out
+
+    def seat_summary(self, i: int = 0) -> dict:
+        """Variant ``i``'s seats: ``seats`` (one dict per seat: ``left``, ``up`` m and the
+        :data:`SEAT_KEYS` over all cars) and ``seats_worst`` (over every seat:
+        ``max_g_vert``, ``min_g_vert``, ``max_abs_g_lat``, ``max_abs_g_long``); NaN is None.
+        Empty without seats."""
+        if not self.seat_positions:
+            return {}
+
+        def num(x) -> float | None:
+            x = float(x)
+            return x if math.isfinite(x) else None
+
+        a = self.seats[i]
+        rows = [{"left": left, "up": up, **{k: num(a[j, q]) for q, k in enumerate(SEAT_KEYS)}}
+                for j, (left, up) in enumerate(self.seat_positions)]
+        with np.errstate(invalid="ignore"):
+            worst = {"max_g_vert": num(np.max(a[:, 0])), "min_g_vert": num(np.min(a[:, 1])),
+                     "max_abs_g_lat": num(np.max(np.abs(a[:, 2:4]))),
+                     "max_abs_g_long": num(np.max(np.abs(a[:, 4:6])))}
+        return {"seats": rows, "seats_worst": worst}
 
     def columns(self) -> dict[str, np.ndarray]:
         """Every summary key as an array (end_state as words)."""
         out: dict[str, np.ndarray] = {"end_state": np.array(self.end_state_names())}
         for key in SUMMARY_KEYS[1:]:
             out[key] = getattr(self, key)
+        for j in range(len(self.seat_positions)):  # seat j's extremes: seat<j>_<key>
+            for q, key in enumerate(SEAT_KEYS):
+                out[f"seat{j}_{key}"] = self.seats[:, j, q]
         return out
 
     def trace_rows(self, i: int = 0) -> np.ndarray:
@@ -326,6 +408,12 @@ class VariantArrays:
         boost, brake and lift scales, heartline height (m), train mass (kg).
     vmass : ndarray, shape [V, 16]
         Mass (kg) of each car of each variant (0 past its last car).
+    seat : ndarray, shape [max(n_seats, 1), 2]
+        Each seat's offset (left, up) from the track centre (m), the same for every car and
+        variant (``SimParams.seats``; one unused row without seats).
+    seat_dkb : ndarray, shape [K * S], or [1] without seats
+        ``d kb / ds`` (1/m^2) per sample of every track, rows as the kernel's ``sc``
+        (:func:`seat_kb_rate`).
     """
 
     car: np.ndarray
@@ -333,6 +421,8 @@ class VariantArrays:
     vncar: np.ndarray
     vpar: np.ndarray
     vmass: np.ndarray
+    seat: np.ndarray = field(default_factory=lambda: np.zeros((1, 2)))
+    seat_dkb: np.ndarray = field(default_factory=lambda: np.zeros(1))
 
     @property
     def n_variants(self) -> int:
@@ -341,12 +431,13 @@ class VariantArrays:
     def first(self, n: int) -> "VariantArrays":
         """The first ``n`` variants only."""
         return VariantArrays(self.car, self.vtrack[:n], self.vncar[:n], self.vpar[:n],
-                             self.vmass[:n])
+                             self.vmass[:n], self.seat, self.seat_dkb)
 
     def args(self) -> tuple[np.ndarray, ...]:
-        """The kernel's variant arguments ``car .. vmass`` in the order of
+        """The kernel's variant arguments ``car .. seat_dkb`` in the order of
         :func:`tcoaster.kernels.physics.kernel_simulate`."""
-        return (self.car, self.vtrack, self.vncar, self.vpar, self.vmass)
+        return (self.car, self.vtrack, self.vncar, self.vpar, self.vmass, self.seat,
+                self.seat_dkb)
 
 
 @dataclass(frozen=True)
@@ -366,15 +457,19 @@ class RunState:
         The velocity-difference g-forces' memory per car and for car 0 at the track (slot 16):
         previous heartline point (m), previous half-step velocity (m/s), previous midpoint
         arc length (m).
+    sacc : ndarray, shape [V, n_seats, 7], or [1, 1, 7] without seats (unused then)
+        Per seat: max and min vertical, lateral and longitudinal g over all cars, airtime (s)
+        (columns ``SA_*``).
     """
 
     state: np.ndarray
     acc: np.ndarray
     gst: np.ndarray
+    sacc: np.ndarray = field(default_factory=lambda: np.zeros((1, 1, 7)))
 
     def args(self) -> tuple[np.ndarray, ...]:
-        """The kernel's run-state arguments ``state, acc, gst`` in order."""
-        return (self.state, self.acc, self.gst)
+        """The kernel's run-state arguments ``state, acc, gst, sacc`` in order."""
+        return (self.state, self.acc, self.gst, self.sacc)
 
 
 def variant_arrays(table: TrackTable, train: Train, params: SimParams,
@@ -442,15 +537,17 @@ def variant_arrays(table: TrackTable, train: Train, params: SimParams,
     for i in range(MAX_CARS):
         mass[ncar_i <= i, i] = 0.0
     vpar[:, kp.VP_MASS] = mass.sum(axis=1)
+    seat = np.array(params.seats, dtype=np.float64).reshape(-1, 2) if params.seats \
+        else np.zeros((1, 2))
     return VariantArrays(car=car, vtrack=tidx.astype(np.int32), vncar=ncar_i, vpar=vpar,
-                         vmass=mass)
+                         vmass=mass, seat=np.ascontiguousarray(seat))
 
 
 _PREP_CACHE: "weakref.WeakKeyDictionary" = None  # type: ignore[assignment]
 
 
-def _prepared(table: TrackTable, lengths: np.ndarray) -> dict:
-    """:func:`tcoaster.physics.prep.prepare`, cached per table and car lengths."""
+def _prepared(table: TrackTable, lengths: np.ndarray, backend: str = "kernel") -> dict:
+    """:func:`tcoaster.physics.prep.prepare`, cached per table, car lengths and backend."""
     global _PREP_CACHE
     import weakref
 
@@ -459,22 +556,58 @@ def _prepared(table: TrackTable, lengths: np.ndarray) -> dict:
     if _PREP_CACHE is None:
         _PREP_CACHE = weakref.WeakKeyDictionary()
     per_table = _PREP_CACHE.setdefault(table, {})
-    key = tuple(float(x) for x in lengths)
+    key = (backend, *(float(x) for x in lengths))
     if key not in per_table:
-        per_table[key] = prepare(table, lengths)
+        per_table[key] = prepare(table, lengths, backend=backend)
     return per_table[key]
 
 
 def _chain(table: TrackTable, prep: dict, lengths: np.ndarray, car: np.ndarray,
-           n_cars: int) -> np.ndarray:
-    """:func:`tcoaster.physics.prep.train_back_table`, cached per table and train."""
+           n_cars: int, backend: str = "kernel") -> np.ndarray:
+    """:func:`tcoaster.physics.prep.train_back_table`, cached per table, train and the
+    backend that prepared ``prep``."""
     from .prep import train_back_table
 
     per_table = _PREP_CACHE.setdefault(table, {})
-    key = ("chain", tuple(float(x) for x in lengths), car[:n_cars].tobytes())
+    key = ("chain", backend, tuple(float(x) for x in lengths), car[:n_cars].tobytes())
     if key not in per_table:
         per_table[key] = train_back_table(prep, car, n_cars)
     return per_table[key]
+
+
+def seat_kb_rate(table: TrackTable, sc: np.ndarray, car_lengths=()) -> np.ndarray:
+    """``kb' = d kb / ds`` (1/m^2) at every sample of every track, ``[K * S]`` (track-major, as
+    the kernel's rows), for the seats' ``b''.t = -kb' + tau ku``: central differences of
+    ``kb`` (``sc[..., SC_KB]``) smoothed like the heartline's ``ku'`` (box-averaged over the
+    track's roll-rate width before, over the car length after:
+    :func:`tcoaster.physics.prep.curvature_rate_width`, :func:`~tcoaster.physics.prep.heartline_terms`),
+    cached per table and car lengths. A table of its own, so the tables of a run without seats stay as
+    they were."""
+    from ..kernels import train as kt
+    from .prep import _periodic_gradient, _smooth, curvature_rate_width, frame_smoothing
+
+    per_table = _prepared_cache().setdefault(table, {})
+    key = ("seat_dkb", *(float(x) for x in np.atleast_1d(car_lengths)))
+    if key not in per_table:
+        k_count, s_max = sc.shape[:2]
+        out = np.zeros((k_count, s_max))
+        for k in range(k_count):
+            n, ds, closed = int(table.n_samples[k]), float(table.ds[k]), bool(table.closed[k])
+            width = frame_smoothing(table.tracks[k])
+            kb = _smooth(sc[k, :n, kt.SC_KB], ds, closed, width)
+            out[k, :n] = _smooth(_periodic_gradient(kb, ds, closed), ds, closed,
+                                 curvature_rate_width(width, car_lengths))
+        per_table[key] = out.reshape(-1)
+    return per_table[key]
+
+
+def _prepared_cache():
+    global _PREP_CACHE
+    import weakref
+
+    if _PREP_CACHE is None:
+        _PREP_CACHE = weakref.WeakKeyDictionary()
+    return _PREP_CACHE
 
 
 def car_array(train: Train) -> tuple[np.ndarray, np.ndarray]:
@@ -487,7 +620,7 @@ def car_array(train: Train) -> tuple[np.ndarray, np.ndarray]:
 
 
 def config_array(params: SimParams) -> np.ndarray:
-    """``cfg[8]`` of the kernel (layout ``CFG_*`` in :mod:`tcoaster.kernels.physics`)."""
+    """``cfg[10]`` of the kernel (layout ``CFG_*`` in :mod:`tcoaster.kernels.physics`)."""
     from ..kernels import physics as kp
 
     cfg = np.zeros(kp.NCFG)
@@ -498,14 +631,17 @@ def config_array(params: SimParams) -> np.ndarray:
     cfg[kp.CFG_FRICTION] = FRICTION_MODELS.index(params.friction_model)
     cfg[kp.CFG_GMETHOD] = G_METHODS.index(params.g_method)
     cfg[kp.CFG_CONTINUE] = float(params.continue_after_end)
-    cfg[kp.CFG_TRACE_G] = TRACE_G.index(params.trace_g)
+    cfg[kp.CFG_TRACE_G] = 1.0 if params.trace_g == "heartline" else 0.0
+    cfg[kp.CFG_NSEAT] = len(params.seats)
+    cfg[kp.CFG_TRACE_SEAT] = 1.0 if params.trace_g == "seat" else 0.0
     return cfg
 
 
 def initial_state(track: TrackArrays, variants: VariantArrays,
-                  g_difference: bool) -> RunState:
+                  g_difference: bool, n_seats: int = 0) -> RunState:
     """The :class:`RunState` at t = 0 (a front car in a station: arriving); ``gst`` is
-    allocated per variant only for the velocity-difference g-forces (``g_difference``)."""
+    allocated per variant only for the velocity-difference g-forces (``g_difference``),
+    ``sacc`` only with ``n_seats`` seats (maxima -inf, minima +inf, airtime 0)."""
     from ..kernels import physics as kp
     from .prep import STATION_IDS
 
@@ -533,16 +669,22 @@ def initial_state(track: TrackArrays, variants: VariantArrays,
     acc[:, kp.AC_GVMAX] = -np.inf
     acc[:, kp.AC_GVMIN] = np.inf
     gst = np.zeros((n, MAX_CARS + 1, 7) if g_difference else (1, 1, 7))
-    return RunState(state, acc, gst)
+    sacc = np.zeros((n, n_seats, kp.NSA) if n_seats else (1, 1, kp.NSA))
+    if n_seats:
+        sacc[..., 0:6:2] = -np.inf
+        sacc[..., 1:6:2] = np.inf
+    return RunState(state, acc, gst, sacc)
 
 
 @dataclass
 class Run:
     """Everything one simulation needs, as kernel-ready arrays (shared with the NumPy oracle).
 
-    ``track``, ``variants`` and ``carry`` are the kernel's argument groups; ``cfg[8]`` the run
+    ``track``, ``variants`` and ``carry`` are the kernel's argument groups; ``cfg[10]`` the run
     configuration (``CFG_*``, :func:`config_array`); ``n_total`` the steps of the whole run,
-    ``every`` the steps between trace rows (0: no trace), ``chunk`` the steps per launch.
+    ``every`` the steps between trace rows (0: no trace), ``chunk`` the steps per launch,
+    ``g_every`` the steps between rows of the g record (0: none; with ``g_filter_hz``, the
+    cutoff in Hz, :func:`tcoaster.physics.gfilter.record_every`).
     The trace has ``ceil(n_total / every)`` rows: row ``r`` holds step ``(r + 1) every``, or
     the step in ``(r every, (r + 1) every)`` where the variant ended.
     """
@@ -554,12 +696,16 @@ class Run:
     n_total: int
     every: int
     chunk: int
+    g_every: int = 0
+    g_filter_hz: float | None = None
 
 
 def setup(track_or_table, train: Train | None = None, params: SimParams | None = None,
           variants: Variants | None = None, duration: float | None = None,
-          dt: float | None = None, trace: bool = False) -> Run:
-    """Validate the inputs and build the arrays of a run (no kernel runs)."""
+          dt: float | None = None, trace: bool = False, prep_backend: str = "kernel") -> Run:
+    """Validate the inputs and build the arrays of a run (no physics kernel runs; the
+    prepared tables are made by Taichi kernels unless ``prep_backend="numpy"``, the NumPy
+    references' path, :func:`tcoaster.physics.prep.prepare`)."""
     params = params or SimParams()
     changes = {k: v for k, v in (("duration", duration), ("dt", dt)) if v is not None}
     if changes:
@@ -571,9 +717,14 @@ def setup(track_or_table, train: Train | None = None, params: SimParams | None =
     table = _table(track_or_table, params.ds)
     car, lengths = car_array(train)
     var = variant_arrays(table, train, params, variants, car)
-    prep = _prepared(table, lengths)
-    track = TrackArrays.from_prepared(prep, _chain(table, prep, lengths, car, len(train.cars)))
-    carry = initial_state(track, var, params.g_method == "difference")
+    prep = _prepared(table, lengths, prep_backend)
+    track = TrackArrays.from_prepared(prep, _chain(table, prep, lengths, car, len(train.cars),
+                                                         prep_backend))
+    if params.seats:
+        import dataclasses
+
+        var = dataclasses.replace(var, seat_dkb=seat_kb_rate(table, track.sc, lengths))
+    carry = initial_state(track, var, params.g_method == "difference", len(params.seats))
     n = var.n_variants
     from ..kernels import train as kt
 
@@ -586,7 +737,13 @@ def setup(track_or_table, train: Train | None = None, params: SimParams | None =
     n_total = max(1, int(round(params.duration / params.dt)))
     every = max(1, int(round(params.trace_every / params.dt))) if trace else 0
     chunk = min(max(1, int(round(params.chunk_seconds / params.dt))), 1 << 30)  # i32 loop
-    return Run(track, var, config_array(params), carry, n_total, every, chunk)
+    g_every = 0
+    if params.g_filter_hz is not None:
+        from .gfilter import record_every
+
+        g_every = record_every(float(params.g_filter_hz), params.dt)
+    return Run(track, var, config_array(params), carry, n_total, every, chunk, g_every,
+               params.g_filter_hz)
 
 
 def finish(run: Run, trace: np.ndarray | None) -> Results:
@@ -601,6 +758,9 @@ def finish(run: Run, trace: np.ndarray | None) -> Results:
     # no g sample (ran off or unstable in the first step): no measurement, NaN (JSON null)
     gmax = np.where(np.isfinite(ac[:, kp.AC_GVMAX]), ac[:, kp.AC_GVMAX], np.nan)
     gmin = np.where(np.isfinite(ac[:, kp.AC_GVMIN]), ac[:, kp.AC_GVMIN], np.nan)
+    n_seats = int(run.cfg[kp.CFG_NSEAT])
+    seats = np.where(np.isfinite(run.carry.sacc), run.carry.sacc, np.nan) if n_seats else None
+    positions = tuple((float(a), float(b)) for a, b in run.variants.seat[:n_seats])
     return Results(end_state=end, ride_time_s=ride, distance_m=ac[:, kp.AC_DIST].copy(),
                    max_speed_mps=ac[:, kp.AC_VMAX].copy(), min_speed_mps=vmin,
                    max_g_vert=gmax, min_g_vert=gmin,
@@ -609,7 +769,8 @@ def finish(run: Run, trace: np.ndarray | None) -> Results:
                    energy_lost_j=ac[:, kp.AC_ELOST].copy(),
                    n_dispatches=st[:, kp.ST_NDISP].astype(np.int64),
                    final_position_m=st[:, kp.ST_S].copy(), final_speed_mps=st[:, kp.ST_V].copy(),
-                   trace=trace, state=st)
+                   trace=trace, state=st, seats=seats, seat_positions=positions,
+                   g_filter_hz=run.g_filter_hz)
 
 
 def simulate(track_or_table, train: Train | None = None, params: SimParams | None = None,
@@ -647,34 +808,118 @@ def simulate(track_or_table, train: Train | None = None, params: SimParams | Non
     from ..kernels import physics as kp
 
     run = setup(track_or_table, train, params, variants, duration, dt, trace)
+    if not run.g_every:
+        return finish(run, *_launches(run, progress)[:1])
+    from .gfilter import MAX_RECORD_VALUES, filter_results, series_count
+
     n = run.variants.n_variants
-    every = run.every
+    n_seats = int(run.cfg[kp.CFG_NSEAT])
+    per_variant = (-(-run.n_total // run.g_every) + 1) * \
+        series_count(int(run.variants.vncar.max()), n_seats)
+    _check(per_variant <= MAX_RECORD_VALUES,
+           f"--g-filter: the g record of one variant ({per_variant} values, one row every "
+           f"{run.g_every} step(s) over --duration) exceeds the {MAX_RECORD_VALUES} values "
+           "held at once; use a shorter --duration or a lower cutoff")
+    group = max(1, MAX_RECORD_VALUES // per_variant)
+    parts = []
+    for a in range(0, n, group):  # variants in groups whose records fit the bound
+        sub = _subrun(run, a, min(n, a + group)) if group < n else run
+
+        def part_progress(frac, a=a, m=sub.variants.n_variants):
+            if progress is not None:
+                progress((a + frac * m) / n)
+
+        tr, rec = _launches(sub, part_progress)
+        res = finish(sub, tr)
+        filter_results(res, rec, sub.variants.vncar, n_seats, sub.g_every,
+                       float(run.cfg[kp.CFG_DT]), float(run.g_filter_hz))
+        parts.append(res)
+    return parts[0] if len(parts) == 1 else _concat_results(parts)
+
+
+def _launches(run: Run, progress) -> tuple:
+    """Launch the kernel chunk by chunk until every variant ended or the duration is
+    reached; returns the merged trace and g record (None where not asked)."""
+    from ..kernels import physics as kp
+    from ..geometry.table import per_track_cpu_tasks
+    from .gfilter import series_count
+
+    n = run.variants.n_variants
+    every, g_every = run.every, run.g_every
     rows = run.chunk // every + 2 if every else 1  # trace rows one launch can write
+    g_rows = run.chunk // g_every + 2 if g_every else 1
+    width = series_count(int(run.variants.vncar.max()), int(run.cfg[kp.CFG_NSEAT]))
     chunks: list[tuple[int, np.ndarray]] = []
+    g_chunks: list[tuple[int, np.ndarray]] = []
     dummy = np.zeros((1, 1, kp.NTR))
+    g_dummy = np.zeros((1, 1, 1))
     step = 0
     while step < run.n_total:
         row0 = step // every if every else 0
+        g_row0 = step // g_every if g_every else 0
         _check(not every or n * (row0 + rows) <= MAX_TRACE_ROWS + n * rows,
                f"--trace-every: the trace of {n} variants exceeds {MAX_TRACE_ROWS} rows at "
                f"t = {step * run.cfg[kp.CFG_DT]:g} s; trace fewer variants, a shorter "
                "--duration or a larger --trace-every")
         buf = np.full((n, rows, kp.NTR), np.nan) if every else dummy
-        kp.kernel_simulate(*run.track.args(), *run.variants.args(), run.cfg, run.chunk,
-                           run.n_total, every, row0, *run.carry.args(), buf)
+        g_buf = np.full((n, g_rows, width), np.nan) if g_every else g_dummy
+        # one CPU task per variant: Taichi otherwise runs <= 512 variants (an optimize
+        # population) on one thread (geometry.table.per_track_cpu_tasks)
+        with per_track_cpu_tasks():
+            kp.kernel_simulate(*run.track.args(), *run.variants.args(), run.cfg, run.chunk,
+                               run.n_total, every, row0, g_every, g_row0, *run.carry.args(),
+                               buf, g_buf)
         step += run.chunk
         if every:
             chunks.append((row0, buf))
+        if g_every:
+            g_chunks.append((g_row0, g_buf))
         if progress is not None:
             progress(min(1.0, step / run.n_total))
         if (run.carry.state[:, kp.ST_DONE] > 0.5).all():
             break
-    return finish(run, _merge_trace(chunks, n) if every else None)
+    return (_merge_trace(chunks, n) if every else None,
+            _merge_trace(g_chunks, n, width) if g_every else None)
 
 
-def _merge_trace(chunks: list, n: int) -> np.ndarray:
-    """The run's trace ``[n, rows, NTR]`` from each launch's ``(row0, buffer)``, up to the last
-    row written (a row is written by exactly one launch; the others leave it NaN)."""
+def _subrun(run: Run, a: int, b: int) -> Run:
+    """The run of variants ``a .. b-1`` of ``run`` only (state copied)."""
+    import dataclasses
+
+    v, c = run.variants, run.carry
+    per = v.n_variants
+    var = dataclasses.replace(v, vtrack=v.vtrack[a:b], vncar=v.vncar[a:b], vpar=v.vpar[a:b],
+                              vmass=v.vmass[a:b])
+
+    def part(x):
+        return np.ascontiguousarray(x[a:b]) if x.shape[0] == per and per > 1 else x
+
+    carry = RunState(part(c.state), part(c.acc), part(c.gst), part(c.sacc))
+    return dataclasses.replace(run, variants=var, carry=carry)
+
+
+def _concat_results(parts: list) -> Results:
+    """One :class:`Results` of the variants of ``parts``, in order (traces padded with NaN)."""
+    out = {}
+    for f in fields(Results):
+        values = [getattr(p, f.name) for p in parts]
+        if f.name in ("seat_positions", "g_filter_hz"):
+            out[f.name] = values[0]
+        elif values[0] is None:
+            out[f.name] = None
+        elif f.name == "trace":
+            rows = max(x.shape[1] for x in values)
+            out[f.name] = np.concatenate([np.pad(x, ((0, 0), (0, rows - x.shape[1]), (0, 0)),
+                                                 constant_values=np.nan) for x in values])
+        else:
+            out[f.name] = np.concatenate(values)
+    return Results(**out)
+
+
+def _merge_trace(chunks: list, n: int, width: int | None = None) -> np.ndarray:
+    """The run's trace ``[n, rows, NTR]`` (or g record, ``width`` columns) from each launch's
+    ``(row0, buffer)``, up to the last row written (a row is written by exactly one launch;
+    the others leave it NaN)."""
     from ..kernels import physics as kp
 
     last = -1
@@ -682,7 +927,7 @@ def _merge_trace(chunks: list, n: int) -> np.ndarray:
         written = np.nonzero(~np.isnan(buf[:, :, 0]).all(axis=0))[0]
         if written.size:
             last = max(last, row0 + int(written[-1]))
-    out = np.full((n, last + 1, kp.NTR), np.nan)
+    out = np.full((n, last + 1, width or kp.NTR), np.nan)
     for row0, buf in chunks:
         part = buf[:, :max(0, min(buf.shape[1], last + 1 - row0))]
         view = out[:, row0:row0 + part.shape[1]]

@@ -288,15 +288,20 @@ def run_sweep(track, train, params, values, batch_size: int = 100_000,
     """Simulate every variant of ``values`` and return the table ``{column: [n]}``.
 
     Columns: the varied names (``cars`` rounded to whole cars), then every summary key of
-    :data:`tcoaster.physics.SUMMARY_KEYS`. With ``cluster`` (see :func:`iter_sweep`) the
+    :data:`tcoaster.physics.SUMMARY_KEYS` (with ``params.seats``, then ``seat<j>_<key>`` for
+    each seat ``j`` and :data:`~tcoaster.physics.simulation.SEAT_KEYS`; with
+    ``params.g_filter_hz`` every g column is of the filtered g). With ``cluster`` (see :func:`iter_sweep`) the
     chunks (``chunk_size`` variants, default :func:`default_chunk`) run on Ray workers; the
     table is the same to the bit. The whole table is held (:func:`check_size`); use
     :func:`write_sweep` to stream a large sweep to a file.
     """
     from .cluster import as_cluster
 
+    from .simulation import SEAT_KEYS
+
     n = sweep_size(values)
-    check_size(n, TABLE_BYTES_PER_VARIANT + 8 * len(_slice(values, 0, 1)))
+    seat_bytes = 8 * len(SEAT_KEYS) * len(getattr(params, "seats", ()))  # seat<j>_* columns
+    check_size(n, TABLE_BYTES_PER_VARIANT + seat_bytes + 8 * len(_slice(values, 0, 1)))
     cl = as_cluster(cluster)
     size = chunk_size or (batch_size if cl is None else default_chunk(cl.threads))
     parts = list(iter_sweep(track, train, params, values, size, cl, progress))

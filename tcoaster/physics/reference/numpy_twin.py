@@ -49,6 +49,8 @@ class _Model:
         self.dt = run.cfg[kp.CFG_DT]
         self.thesis = run.cfg[kp.CFG_FRICTION] > 0.5
         self.nseg = track.n_seg[k].astype(np.int64)
+        self.seats = var.seat[:int(run.cfg[kp.CFG_NSEAT])]
+        self.dkb = var.seat_dkb.reshape(track.sc.shape[:2]) if len(self.seats) else None
 
     def locate(self, s):
         sw = _wrap(s, self.length, self.closed)
@@ -236,6 +238,86 @@ class _Model:
             f = np.where(on, bc - self.car[c, 1], f)
             fp = np.where(on, bp, fp)
         return gv_max, gv_min, gl_max, glo_max, neg, energy, gv0, gl0, glo0, valid
+
+    def seat_gforces(self, s, v, a_t):
+        """Same as ``func_seat_pass``: per seat ``j`` the max and min of the three g over the
+        cars ``[nv, n_seats, 6]`` (``SA_*`` order), whether some car's vertical g < 0
+        ``[nv, n_seats]``, and the first car's first seat's ``(g_vert, g_lat, g_long)``."""
+        vp = self.vp
+        grav = vp[:, kp.VP_G]
+        nv, ns = s.shape[0], len(self.seats)
+        ext = np.empty((nv, ns, 6))
+        ext[..., 0::2], ext[..., 1::2] = -np.inf, np.inf
+        neg = np.zeros((nv, ns), dtype=bool)
+        first = None
+        f = s.copy()
+        v2 = v * v
+        for c in range(self.cmax):
+            on = c < self.ncar
+            bc, _ = self.back(c, s)
+            _, i, w = self.locate(0.5 * (f + bc))
+            ku, kb, tau = (self.sc(i, w, q) for q in (kp.SC_KU, kp.SC_KB, kp.SC_DUB))
+            dduu, ddub, ddut = (self.sc(i, w, q) for q in (kp.SC_DDUU, kp.SC_DDUB, kp.SC_DDUT))
+            uy, by, ty = (self.sc(i, w, q) for q in (kp.SC_UY, kp.SC_BY, kp.SC_TY))
+            d0, d1 = self.dkb[self.k, i], self.dkb[self.k, i + 1]
+            dkb = d0 + w * (d1 - d0)
+            for j, (left, up) in enumerate(self.seats):
+                # q'' = a_t (t + up u' + left b') + v^2 (t' + up u'' + left b'')
+                gv = (v2 * (ku + up * dduu - left * (ddub + 2.0 * ku * kb))
+                      - a_t * left * tau + grav * uy) / grav
+                gl = (v2 * (kb + up * ddub - left * (kb * kb + tau * tau))
+                      + a_t * up * tau + grav * by) / grav
+                glo = (a_t * (1.0 - up * ku - left * kb)
+                       + v2 * (up * ddut + left * (tau * ku - dkb)) + grav * ty) / grav
+                for q, g in enumerate((gv, gl, glo)):
+                    ext[:, j, 2 * q] = np.where(on, np.maximum(ext[:, j, 2 * q], g),
+                                                ext[:, j, 2 * q])
+                    ext[:, j, 2 * q + 1] = np.where(on, np.minimum(ext[:, j, 2 * q + 1], g),
+                                                    ext[:, j, 2 * q + 1])
+                neg[:, j] |= on & (gv < 0.0)
+                if c == 0 and j == 0:
+                    first = (gv, gl, glo)
+            f = np.where(on, bc - self.car[c, 1], f)
+        return ext, neg, first
+
+    def record_row(self, s, v, a_t, g0):
+        """Same as ``func_record_gforces`` but the time (column 0, set by the caller): a g
+        record row ``[nv, 4 + cmax (3 + 3 n_seats)]`` (the trace's g ``g0``, then per car its
+        heartline g and each seat's; NaN past a variant's last car)."""
+        vp = self.vp
+        grav, h = vp[:, kp.VP_G], vp[:, kp.VP_H]
+        ns = len(self.seats)
+        out = np.full((s.shape[0], 4 + self.cmax * 3 * (1 + ns)), np.nan)
+        out[:, 1:4] = np.stack(g0, -1)
+        f = s.copy()
+        v2 = v * v
+        for c in range(self.cmax):
+            on = c < self.ncar
+            bc, _ = self.back(c, s)
+            _, i, w = self.locate(0.5 * (f + bc))
+            sc = {q: self.sc(i, w, q) for q in range(kp.NSC)}
+            base = 4 + c * 3 * (1 + ns)
+            cols = [(v2 * (sc[kp.SC_KU] + h * sc[kp.SC_DDUU]) + grav * sc[kp.SC_UY]) / grav,
+                    (a_t * h * sc[kp.SC_DUB] + v2 * (sc[kp.SC_KB] + h * sc[kp.SC_DDUB])
+                     + grav * sc[kp.SC_BY]) / grav,
+                    (a_t * (1.0 + h * sc[kp.SC_DUT]) + v2 * h * sc[kp.SC_DDUT]
+                     + grav * sc[kp.SC_TY]) / grav]
+            if ns:
+                d0, d1 = self.dkb[self.k, i], self.dkb[self.k, i + 1]
+                dkb = d0 + w * (d1 - d0)
+                ku, kb, tau = sc[kp.SC_KU], sc[kp.SC_KB], sc[kp.SC_DUB]
+                for left, up in self.seats:
+                    cols += [(v2 * (ku + up * sc[kp.SC_DDUU]
+                                    - left * (sc[kp.SC_DDUB] + 2.0 * ku * kb))
+                              - a_t * left * tau + grav * sc[kp.SC_UY]) / grav,
+                             (v2 * (kb + up * sc[kp.SC_DDUB] - left * (kb * kb + tau * tau))
+                              + a_t * up * tau + grav * sc[kp.SC_BY]) / grav,
+                             (a_t * (1.0 - up * ku - left * kb)
+                              + v2 * (up * sc[kp.SC_DDUT] + left * (tau * ku - dkb))
+                              + grav * sc[kp.SC_TY]) / grav]
+            out[:, base:base + len(cols)] = np.where(on[:, None], np.stack(cols, -1), np.nan)
+            f = np.where(on, bc - self.car[c, 1], f)
+        return out
 
     def _lerp_vec(self, i, w, f):
         geo = self.track.geo
@@ -445,6 +527,17 @@ def _step_gforces(model: _Model, run: Run, step: _Step) -> None:
     ac[:, kp.AC_AIR] += np.where(ok, gf[4] * dt, 0.0)
     for col, j in ((kp.ST_GV0, 6), (kp.ST_GL0, 7), (kp.ST_GLO0, 8)):
         st[:, col] = np.where(ok, gf[j], st[:, col])
+    if len(model.seats):
+        ext, neg, first = model.seat_gforces(step.s, step.v, step.a_t)
+        sa = run.carry.sacc
+        sa[..., 0:6:2] = np.where(ok[:, None, None], np.maximum(sa[..., 0:6:2], ext[..., 0::2]),
+                                  sa[..., 0:6:2])
+        sa[..., 1:6:2] = np.where(ok[:, None, None], np.minimum(sa[..., 1:6:2], ext[..., 1::2]),
+                                  sa[..., 1:6:2])
+        sa[..., kp.SA_AIR] += np.where(ok[:, None] & neg, dt, 0.0)
+        if run.cfg[kp.CFG_TRACE_SEAT] > 0.5:
+            for col, g in zip((kp.ST_GV0, kp.ST_GL0, kp.ST_GLO0), first):
+                st[:, col] = np.where(ok, g, st[:, col])
     st[:, kp.ST_E] = np.where(gact, gf[5], st[:, kp.ST_E])
 
 
@@ -475,7 +568,25 @@ def _store(model: _Model, run: Run, step: _Step, steps: np.ndarray) -> None:
     st[:, kp.ST_T] = st[:, kp.ST_STEPS] * model.dt
 
 
-def _steps(model: _Model, run: Run, n_steps: int, trace_rows: list | None) -> None:
+def _record_row(model: _Model, run: Run, step: _Step, active: np.ndarray):
+    """The g record row of every active variant whose step count is a multiple of the record
+    interval, that ended in this step or reached the run's last step (not after running
+    off or an unstable step), NaN elsewhere (``func_record_gforces``), and its row index
+    ``ceil(steps / g_every) - 1`` (-1: none)."""
+    st, k = run.carry.state, run.g_every
+    steps = st[:, kp.ST_STEPS]
+    write = active & (step.event != kp.END_RAN_OFF) & (step.event != kp.END_UNSTABLE) & \
+        ((steps % k == 0) | (st[:, kp.ST_DONE] > 0.5) | (steps == run.n_total))
+    g0 = (st[:, kp.ST_GV0], st[:, kp.ST_GL0], st[:, kp.ST_GLO0])
+    row = model.record_row(st[:, kp.ST_S], st[:, kp.ST_V], st[:, kp.ST_A], g0)
+    row[:, 0] = steps * model.dt
+    row[~write] = np.nan
+    n_steps = steps.astype(np.int64)
+    return np.where(write, (n_steps + k - 1) // k - 1, -1), row
+
+
+def _steps(model: _Model, run: Run, n_steps: int, trace_rows: list | None,
+           record_rows: list | None = None) -> None:
     """Advance every variant of ``run`` by ``n_steps``: ``kernel_simulate``'s stages, each
     over all variants at once (inactive variants keep their values)."""
     st = run.carry.state
@@ -493,6 +604,8 @@ def _steps(model: _Model, run: Run, n_steps: int, trace_rows: list | None) -> No
         _step_gforces(model, run, step)
         _end_run(model, run, step, steps)
         _store(model, run, step, steps)
+        if record_rows is not None:
+            record_rows.append(_record_row(model, run, step, active))
         if trace_rows is not None and run.every:
             trace_rows.append(_trace_row(model, run, active))
 
@@ -530,22 +643,34 @@ def simulate_numpy(track_or_table, train=None, params=None, variants=None, durat
 
     The trace, when asked, has one row per step that is a multiple of the trace interval.
     """
-    run = setup(track_or_table, train, params, variants, duration, dt, trace)
+    run = setup(track_or_table, train, params, variants, duration, dt, trace,
+                prep_backend="numpy")
     model = _Model(run)
     rows: list | None = [] if trace else None
+    records: list | None = [] if run.g_every else None
     done = 0
     while done < run.n_total:
         n = min(run.chunk, run.n_total - done)
-        _steps(model, run, n, rows)
+        _steps(model, run, n, rows, records)
         done += n
         if (run.carry.state[:, kp.ST_DONE] > 0.5).all():
             break
-    tr = None
-    if rows is not None:  # row ceil(steps / every) - 1, as the kernel's
-        n_variants = run.variants.n_variants
-        n_rows = int(max((slot.max() for slot, _ in rows), default=-1)) + 1
-        tr = np.full((n_variants, n_rows, kp.NTR), np.nan)
-        for slot, r in rows:
-            ok = slot >= 0
-            tr[np.nonzero(ok)[0], slot[ok]] = r[ok]
-    return finish(run, tr)
+    res = finish(run, _gather(rows, run.variants.n_variants, kp.NTR) if trace else None)
+    if records:  # the g record, filtered as the kernel's (tcoaster.physics.gfilter)
+        from ..gfilter import filter_results
+
+        rec = _gather(records, run.variants.n_variants, records[0][1].shape[1])
+        filter_results(res, rec, run.variants.vncar, len(model.seats), run.g_every,
+                       float(model.dt), float(run.g_filter_hz))
+    return res
+
+
+def _gather(rows: list, n_variants: int, width: int) -> np.ndarray:
+    """``[n_variants, n_rows, width]`` from the steps' ``(slot, row)`` pairs (row
+    ``ceil(steps / every) - 1``, as the kernel's; NaN where none was written)."""
+    n_rows = int(max((slot.max() for slot, _ in rows), default=-1)) + 1
+    out = np.full((n_variants, n_rows, width), np.nan)
+    for slot, r in rows:
+        ok = slot >= 0
+        out[np.nonzero(ok)[0], slot[ok]] = r[ok]
+    return out

@@ -155,18 +155,31 @@ def _resist_work(ev0, s, v, s1, v1, damp, integ, dt_) -> float:
     return f_res * (abs(s1 - s) if stopped else 0.5 * (abs(v) + abs(v1)) * dt_)
 
 
+def _refuse_unsupported(run) -> None:
+    """``OptionError`` for what the plain loop does not implement: the difference g-method,
+    seats, the g filter (:func:`~tcoaster.physics.reference.numpy_twin.simulate_numpy` has
+    all three)."""
+    from ...errors import OptionError
+
+    if run.cfg[kp.CFG_GMETHOD] > 0.5:
+        raise OptionError("simulate_python: only the analytic g-forces are implemented")
+    if run.cfg[kp.CFG_NSEAT] > 0.5:
+        raise OptionError("simulate_python: seats are not implemented (simulate_numpy has them)")
+    if run.g_every:
+        raise OptionError("simulate_python: --g-filter is not implemented (simulate_numpy has "
+                          "it)")
+
+
 def simulate_python(track_or_table, train=None, params=None, variants=None, duration=None,
                     dt=None) -> Results:
     """Plain-Python loop over the time steps of one variant (the benchmark's slow baseline).
 
-    Same model, integrators and friction models as the kernel; analytic g-forces only; no
-    trace. Only the first variant of ``variants`` runs.
+    Same model, integrators and friction models as the kernel; analytic g-forces only, no
+    seats or g filter; no trace. Only the first variant of ``variants`` runs.
     """
-    from ...errors import OptionError
-
-    run = setup(track_or_table, train, params, variants, duration, dt, False)
-    if run.cfg[kp.CFG_GMETHOD] > 0.5:
-        raise OptionError("simulate_python: only the analytic g-forces are implemented")
+    run = setup(track_or_table, train, params, variants, duration, dt, False,
+                prep_backend="numpy")
+    _refuse_unsupported(run)
     run.carry = RunState(run.carry.state[:1].copy(), run.carry.acc[:1].copy(), run.carry.gst)
     run.variants = run.variants.first(1)
     m = _Scalar(run)
