@@ -588,3 +588,17 @@ def test_tables_beyond_the_kernels_row_limit_are_refused(monkeypatch):
         simulate(polyline([(0, 5, 0), (0, 5, -20)]), one_car(), SimParams(initial_speed=2.0,
                                                                           initial_position=2.0),
                  duration=0.1)
+
+
+def test_a_train_longer_than_its_circuit_is_refused():
+    """Five 2 m cars (11.2 m) on a closed loop of 0.94 m: one line, not a ride whose cars
+    overlap themselves (which used to 'complete' at 1e7 g)."""
+    r = 0.15
+    tiny = Track("tiny", arc_segments((0.0, 1.0 + r, 0.0), r, -math.pi / 2, 1.5 * math.pi, 4),
+                 closed=True)
+    with pytest.raises(OptionError, match=r"--cars/--car-length: the train's 11\.200 m of cars "
+                                          r"and gaps do not fit on the closed track of 0\.94"):
+        simulate(tiny, Train(), SimParams(initial_speed=1.0), duration=0.5)
+    ok = simulate(tiny, Train((Car(600.0, 0.1, 0.05),)), SimParams(initial_speed=1.0),
+                  duration=0.5).summary(0)
+    assert ok["end_state"] in ("completed", "timeout", "stalled")

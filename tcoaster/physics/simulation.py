@@ -534,6 +534,12 @@ def variant_arrays(table: TrackTable, train: Train, params: SimParams,
     short = is_open & (s0 < span)
     _check(not short.any(), f"--initial-position: the train needs {span[short][0]:.3f} m of "
            f"open track behind its front, found {s0[short][0]:.3f} m" if short.any() else "")
+    # On a circuit the train must fit: a train as long as the circuit would chase its tail
+    # (the chord of a car is found on the track ahead of itself).
+    around = ~is_open & (span >= length)
+    _check(not around.any(), f"--cars/--car-length: the train's {span[around][0]:.3f} m of cars "
+           f"and gaps do not fit on the closed track of {length[around][0]:.3f} m; use fewer "
+           "or shorter cars" if around.any() else "")
     for i in range(MAX_CARS):
         mass[ncar_i <= i, i] = 0.0
     vpar[:, kp.VP_MASS] = mass.sum(axis=1)
