@@ -256,19 +256,10 @@ class _Model:
             on = c < self.ncar
             bc, _ = self.back(c, s)
             _, i, w = self.locate(0.5 * (f + bc))
-            ku, kb, tau = (self.sc(i, w, q) for q in (kp.SC_KU, kp.SC_KB, kp.SC_DUB))
-            dduu, ddub, ddut = (self.sc(i, w, q) for q in (kp.SC_DDUU, kp.SC_DDUB, kp.SC_DDUT))
-            uy, by, ty = (self.sc(i, w, q) for q in (kp.SC_UY, kp.SC_BY, kp.SC_TY))
-            d0, d1 = self.dkb[self.k, i], self.dkb[self.k, i + 1]
-            dkb = d0 + w * (d1 - d0)
+            sc = {q: self.sc(i, w, q) for q in _SEAT_COLUMNS}
+            dkb = self.seat_dkb(i, w)
             for j, (left, up) in enumerate(self.seats):
-                # q'' = a_t (t + up u' + left b') + v^2 (t' + up u'' + left b'')
-                gv = (v2 * (ku + up * dduu - left * (ddub + 2.0 * ku * kb))
-                      - a_t * left * tau + grav * uy) / grav
-                gl = (v2 * (kb + up * ddub - left * (kb * kb + tau * tau))
-                      + a_t * up * tau + grav * by) / grav
-                glo = (a_t * (1.0 - up * ku - left * kb)
-                       + v2 * (up * ddut + left * (tau * ku - dkb)) + grav * ty) / grav
+                gv, gl, glo = _seat_g(sc, dkb, v2, a_t, grav, left, up)
                 for q, g in enumerate((gv, gl, glo)):
                     ext[:, j, 2 * q] = np.where(on, np.maximum(ext[:, j, 2 * q], g),
                                                 ext[:, j, 2 * q])
@@ -279,6 +270,11 @@ class _Model:
                     first = (gv, gl, glo)
             f = np.where(on, bc - self.car[c, 1], f)
         return ext, neg, first
+
+    def seat_dkb(self, i, w):
+        """``kb'`` interpolated at interval ``i``, weight ``w`` (the seats' own table)."""
+        d0, d1 = self.dkb[self.k, i], self.dkb[self.k, i + 1]
+        return d0 + w * (d1 - d0)
 
     def record_row(self, s, v, a_t, g0):
         """Same as ``func_record_gforces`` but the time (column 0, set by the caller): a g
@@ -303,18 +299,9 @@ class _Model:
                     (a_t * (1.0 + h * sc[kp.SC_DUT]) + v2 * h * sc[kp.SC_DDUT]
                      + grav * sc[kp.SC_TY]) / grav]
             if ns:
-                d0, d1 = self.dkb[self.k, i], self.dkb[self.k, i + 1]
-                dkb = d0 + w * (d1 - d0)
-                ku, kb, tau = sc[kp.SC_KU], sc[kp.SC_KB], sc[kp.SC_DUB]
+                dkb = self.seat_dkb(i, w)
                 for left, up in self.seats:
-                    cols += [(v2 * (ku + up * sc[kp.SC_DDUU]
-                                    - left * (sc[kp.SC_DDUB] + 2.0 * ku * kb))
-                              - a_t * left * tau + grav * sc[kp.SC_UY]) / grav,
-                             (v2 * (kb + up * sc[kp.SC_DDUB] - left * (kb * kb + tau * tau))
-                              + a_t * up * tau + grav * sc[kp.SC_BY]) / grav,
-                             (a_t * (1.0 - up * ku - left * kb)
-                              + v2 * (up * sc[kp.SC_DDUT] + left * (tau * ku - dkb))
-                              + grav * sc[kp.SC_TY]) / grav]
+                    cols += list(_seat_g(sc, dkb, v2, a_t, grav, left, up))
             out[:, base:base + len(cols)] = np.where(on[:, None], np.stack(cols, -1), np.nan)
             f = np.where(on, bc - self.car[c, 1], f)
         return out
@@ -325,6 +312,25 @@ class _Model:
         out = a + w[:, None] * (geo[self.k, i + 1, f:f + 3] - a)
         return out / np.linalg.norm(out, axis=-1, keepdims=True)
 
+
+
+#: The interpolated per-sample scalars a seat's g needs (:func:`_seat_g`).
+_SEAT_COLUMNS = (kp.SC_KU, kp.SC_KB, kp.SC_DUB, kp.SC_DDUU, kp.SC_DDUB, kp.SC_DDUT, kp.SC_UY,
+                 kp.SC_BY, kp.SC_TY)
+
+
+def _seat_g(sc, dkb, v2, a_t, grav, left, up):
+    """``(g_vert, g_lat, g_long)`` at the seat ``(left, up)`` from the interpolated scalars
+    ``sc`` (column -> values) and ``kb'``: ``kernels.train.func_seat_gforces``'s formulas,
+    ``q'' = a_t (t + up u' + left b') + v^2 (t' + up u'' + left b'')``."""
+    ku, kb, tau = sc[kp.SC_KU], sc[kp.SC_KB], sc[kp.SC_DUB]
+    gv = (v2 * (ku + up * sc[kp.SC_DDUU] - left * (sc[kp.SC_DDUB] + 2.0 * ku * kb))
+          - a_t * left * tau + grav * sc[kp.SC_UY]) / grav
+    gl = (v2 * (kb + up * sc[kp.SC_DDUB] - left * (kb * kb + tau * tau))
+          + a_t * up * tau + grav * sc[kp.SC_BY]) / grav
+    glo = (a_t * (1.0 - up * ku - left * kb)
+           + v2 * (up * sc[kp.SC_DDUT] + left * (tau * ku - dkb)) + grav * sc[kp.SC_TY]) / grav
+    return gv, gl, glo
 
 @dataclass
 class _Step:
