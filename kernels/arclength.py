@@ -5,8 +5,8 @@ global segments ``seg_offset[i_k] .. seg_offset[i_k + 1] - 1``.
 """
 import taichi as ti
 
-from .bezier import (func_control, func_d1_coefficients, func_gl_length_power,
-                     func_speed_power, vec3)
+from .bezier import (func_control, func_d1_coefficients, func_gl4_length_power,
+                     func_gl_length_power, func_speed_power, vec3)
 from .types import f64_2d, f64_3d
 
 
@@ -89,15 +89,22 @@ def func_interval_guess(ta: ti.f64, tb: ti.f64, base: ti.f64, inv_width: ti.f64,
 
 @ti.func
 def func_newton_t(a: vec3, b: vec3, c: vec3, ta: ti.f64, tb: ti.f64, base: ti.f64,
-                  t_guess: ti.f64, s_local: ti.f64) -> ti.f64:
-    """Solve ``base + GL8(ta, t) = s_local`` for t in ``[ta, tb]`` from ``t_guess``: Newton's
-    method on the 8-point Gauss–Legendre length, safeguarded by bisection (the bracket always
-    holds the root). ``a, b, c``: the derivative coefficients (:func:`func_d1_coefficients`)."""
+                  t_guess: ti.f64, s_local: ti.f64, short: ti.template()) -> ti.f64:
+    """Solve ``base + GL(ta, t) = s_local`` for t in ``[ta, tb]`` from ``t_guess``: Newton's
+    method on the Gauss–Legendre length from ``ta`` (8 points; 4 where ``short`` is True,
+    for an anchor ``ta`` at most a few sample spacings before the root), safeguarded by
+    bisection (the bracket always holds the root). ``a, b, c``: the derivative coefficients
+    (:func:`func_d1_coefficients`)."""
     t = t_guess
     lo = ta
     hi = tb
     for _ in range(60):
-        f = base + func_gl_length_power(a, b, c, ta, t) - s_local
+        span = 0.0
+        if ti.static(short):
+            span = func_gl4_length_power(a, b, c, ta, t)
+        else:
+            span = func_gl_length_power(a, b, c, ta, t)
+        f = base + span - s_local
         if ti.abs(f) <= 1e-13 * ti.max(1.0, s_local):
             break
         if f > 0.0:
@@ -141,7 +148,7 @@ def func_solve_t(ctrl: ti.template(), arc: ti.template(), i_g: ti.i32, n_interva
     ta, tb, base, inv_width, slope_a, slope_b, hermite = func_interval_data(
         a, b, c, arc, i_g, lo_j, n_intervals)
     t = func_interval_guess(ta, tb, base, inv_width, slope_a, slope_b, hermite, s_local)
-    return func_newton_t(a, b, c, ta, tb, base, t, s_local)
+    return func_newton_t(a, b, c, ta, tb, base, t, s_local, False)
 
 
 @ti.func

@@ -12,6 +12,11 @@ GL_NODES = (-0.9602898564975363, -0.7966664774136267, -0.5255324099163290, -0.18
             0.1834346424956498, 0.5255324099163290, 0.7966664774136267, 0.9602898564975363)
 GL_WEIGHTS = (0.1012285362903763, 0.2223810344533745, 0.3137066458778873, 0.3626837833783620,
               0.3626837833783620, 0.3137066458778873, 0.2223810344533745, 0.1012285362903763)
+# 4-point Gauss–Legendre nodes and weights, for spans a few hundred times shorter than a
+# segment (between neighbouring samples), where they are as exact as the 8 points on an
+# arc-table interval.
+GL4_NODES = (-0.8611363115940526, -0.3399810435848563, 0.3399810435848563, 0.8611363115940526)
+GL4_WEIGHTS = (0.3478548451374538, 0.6521451548625461, 0.6521451548625461, 0.3478548451374538)
 
 
 @ti.func
@@ -79,4 +84,16 @@ def func_gl_length_power(a: vec3, b: vec3, c: vec3, ta: ti.f64, tb: ti.f64) -> t
     total = 0.0
     for q in ti.static(range(8)):
         total += GL_WEIGHTS[q] * func_speed_power(a, b, c, mid + half * GL_NODES[q])
+    return total * half
+
+
+@ti.func
+def func_gl4_length_power(a: vec3, b: vec3, c: vec3, ta: ti.f64, tb: ti.f64) -> ti.f64:
+    """Arc length between ``ta`` and ``tb`` by 4-point Gauss–Legendre, for short spans only
+    (error ~ 6e-10 (tb - ta)^9 max |speed^(8)|: < 1e-15 m between samples 5 cm apart)."""
+    half = 0.5 * (tb - ta)
+    mid = 0.5 * (tb + ta)
+    total = 0.0
+    for q in ti.static(range(4)):
+        total += GL4_WEIGHTS[q] * func_speed_power(a, b, c, mid + half * GL4_NODES[q])
     return total * half

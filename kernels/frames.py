@@ -8,15 +8,25 @@ The roll-free frame is a recursion (each sample follows from the previous one), 
 a sample's work in that one walk: the samples come in arc-length order, so the segment and the
 arc-table interval only ever move forward (no search), the interval's end speeds and Hermite
 slopes are computed once per interval, and the per-sample state (segment, interval, previous
-point, tangent, up vector, roll cosine and sine) stays in registers; every output is written
-once. On the CPU, :func:`tcoaster.geometry.table.per_track_cpu_tasks` makes each track its own
-task for the worker threads (Taichi's default gave one thread all of up to 512 tracks).
+point, parameter, tangent, up vector, roll cosine and sine) stays in registers; every output
+is written once, and only what cannot be derived cheaply (the table derives the binormal and
+the behaviour id on first read). On the CPU,
+:func:`tcoaster.geometry.table.per_track_cpu_tasks` makes each track its own task for the
+worker threads (Taichi's default gave one thread all of up to 512 tracks).
 
-Where the time goes (256 copies of the bundled ``default`` track at ds 0.05 m, ~130 ns of CPU
-time per sample on this 2-core machine, measured by switching parts off): Newton's
-Gauss–Legendre length ~30 %, the frame recursion ~20 %, the stores ~10 %, the roll ~7 %, the
-walk, first guess, point, tangent and curvature the rest; in ``build_table`` the first touch
-of the freshly allocated output pages (zeroed by the OS) adds about a quarter on top.
+The parameter of a sample is solved by Newton's method on the Gauss–Legendre arc length:
+8 points from the start of its arc-table interval for the first sample of an interval, else
+4 points from the previous sample (a span of at most :data:`SHORT_SPAN` of the interval), so
+each sample integrates over one spacing instead of up to a whole interval. The previous
+sample's target arc length anchors the solve, so a solve's rounding carries to the next ones
+within the interval (up to ~2e-11 m and rad against the NumPy reference on random tracks with
+near-cusps; the reference solves every sample from the interval start).
+
+Where the time goes (256 copies of the bundled ``default`` track at ds 0.05 m, ~125 ns of CPU
+time per sample on the 2-core EPYC VM): the Gauss–Legendre Newton solve ~25 %, the frame
+recursion ~20 %, the roll ~10 %, the stores ~10 %, the walk, first guess, point, tangent and
+curvature the rest; in ``build_table`` the first touch of the freshly allocated output pages
+(zeroed by the OS) adds to it.
 """
 import taichi as ti
 
@@ -27,6 +37,11 @@ from .types import f64_1d, f64_2d, f64_3d, i32_1d
 
 METHOD_DOUBLE_REFLECTION = 0
 METHOD_PROJECTION = 1
+#: Largest span, as a fraction of its arc-table interval, over which the parameter of a
+#: sample is solved from the previous sample by 4-point Gauss–Legendre (else by 8 points
+#: from the interval's start). The 4-point rule's error grows as the span's 9th power: at
+#: 0.4 of an interval it reached 5e-11 m beside a near-cusp, so 1/8 leaves it ~1e-15.
+SHORT_SPAN = 0.125
 
 
 @ti.func
@@ -164,12 +179,11 @@ def func_next_segment(seg_start: ti.template(), i_g: ti.i32, g_end: ti.i32, s: t
 
 @ti.func
 def func_segment_roll(roll_before: ti.template(), seg_roll: ti.template(),
-                      roll_slope: ti.template(), roll_smooth: ti.template(),
-                      seg_behavior: ti.template(), i_g: ti.i32):
-    """The roll law (:func:`func_roll`'s segment arguments) and behaviour id of segment
-    ``i_g``, kept in registers while the walk stays on the segment."""
+                      roll_slope: ti.template(), roll_smooth: ti.template(), i_g: ti.i32):
+    """The roll law (:func:`func_roll`'s segment arguments) of segment ``i_g``, kept in
+    registers while the walk stays on the segment."""
     return (roll_before[i_g], seg_roll[i_g], roll_slope[i_g, 0], roll_slope[i_g, 1],
-            roll_smooth[i_g], seg_behavior[i_g])
+            roll_smooth[i_g])
 
 
 @ti.func
@@ -218,6 +232,23 @@ def func_turn_up(u: vec3, tan: vec3, cos_a: ti.f64, sin_a: ti.f64) -> vec3:
 
 
 @ti.func
+def func_sample_t(a: vec3, b: vec3, c: vec3, ta: ti.f64, tb: ti.f64, base: ti.f64,
+                  inv_width: ti.f64, slope_a: ti.f64, slope_b: ti.f64, hermite: ti.i32,
+                  s_local: ti.f64, fresh: ti.i32, t_anchor: ti.f64, s_anchor: ti.f64) -> ti.f64:
+    """The curve parameter at ``s_local`` (m from the segment start) in the arc-table interval
+    ``[ta, tb]`` (:func:`kernels.arclength.func_interval_data`'s values): the Hermite guess,
+    then Newton from the interval start (8 GL points) where the interval is ``fresh``, else
+    from the previous sample's ``t_anchor`` at ``s_anchor`` (4 points, up to
+    :data:`SHORT_SPAN` of the interval)."""
+    t = func_interval_guess(ta, tb, base, inv_width, slope_a, slope_b, hermite, s_local)
+    if fresh != 0 or s_local < s_anchor or t - t_anchor > SHORT_SPAN * (tb - ta):
+        t = func_newton_t(a, b, c, ta, tb, base, t, s_local, False)
+    else:
+        t = func_newton_t(a, b, c, t_anchor, tb, s_anchor, ti.max(t, t_anchor), s_local, True)
+    return t
+
+
+@ti.func
 def func_store(a: ti.template(), row: ti.i32, v: vec3):
     """Write ``v`` as row ``row`` of a flattened ``[n_rows * 3]`` array."""
     for c in ti.static(range(3)):
@@ -227,17 +258,17 @@ def func_store(a: ti.template(), row: ti.i32, v: vec3):
 @ti.kernel
 def kernel_table(ctrl: f64_3d, arc: f64_2d, n_intervals: ti.i32, seg_offset: i32_1d,
                  seg_start: f64_1d, roll_before: f64_1d, seg_roll: f64_1d,
-                 roll_slope: f64_2d, roll_smooth: i32_1d, seg_behavior: i32_1d,
-                 n_samples: i32_1d, ds: f64_1d, length: f64_1d, up_start: f64_2d,
-                 method: ti.i32, s_max: ti.i32, segment: i32_1d, param_t: f64_1d,
-                 position: f64_1d, tangent: f64_1d, curvature: f64_1d, up: f64_1d,
-                 binormal: f64_1d, roll: f64_1d, behavior: i32_1d):
+                 roll_slope: f64_2d, roll_smooth: i32_1d, n_samples: i32_1d, ds: f64_1d,
+                 length: f64_1d, up_start: f64_2d, method: ti.i32, s_max: ti.i32,
+                 segment: i32_1d, param_t: f64_1d, position: f64_1d, tangent: f64_1d,
+                 curvature: f64_1d, up: f64_1d, roll: f64_1d):
     """Sample every track at uniform arc length, with frames and roll (one serial walk each).
 
     Sample ``i_s`` of track ``i_k`` lies at ``s = i_s * ds[i_k]`` (the last one exactly at
     ``length[i_k]``); its segment is the last one starting at or before ``s``, its parameter t
     solves ``arc(t) = s - seg_start`` (the arc-table interval holding it, a cubic Hermite
-    guess, safeguarded Newton: ``kernels.arclength.func_solve_t``'s recipe). The roll-free up
+    guess, safeguarded Newton: ``kernels.arclength.func_solve_t``'s recipe, from the previous
+    sample where it lies within :data:`SHORT_SPAN` of the interval before). The roll-free up
     vector follows from the previous sample's (:func:`func_next_up`) and is then turned about
     the tangent by the absolute roll (:func:`func_roll`). Samples past ``n_samples[i_k]`` are
     not written.
@@ -249,9 +280,9 @@ def kernel_table(ctrl: f64_3d, arc: f64_2d, n_intervals: ti.i32, seg_offset: i32
         start at ``t = j / n_intervals``, ``kernels.arclength.kernel_arc_table``).
     seg_offset : ndarray[n_tracks + 1] int32, track ``i_k`` owns global segments
         ``seg_offset[i_k] .. seg_offset[i_k + 1] - 1``.
-    seg_start, roll_before, seg_roll, seg_behavior : per global segment
-        ``[n_segments_total]``: start distance (m) from the track start, roll accumulated
-        before the segment (rad), roll added over it (rad), behaviour id (int32).
+    seg_start, roll_before, seg_roll : per global segment ``[n_segments_total]``: start
+        distance (m) from the track start, roll accumulated before the segment (rad), roll
+        added over it (rad).
     roll_slope, roll_smooth : ``[n_segments_total, 2]`` roll rate (rad/m) at each segment's
         start and end, and ``[n_segments_total]`` int32: 1 = cubic Hermite roll with those end
         slopes (``rollInterpolation smooth``), 0 = linear in arc length
@@ -263,8 +294,9 @@ def kernel_table(ctrl: f64_3d, arc: f64_2d, n_intervals: ti.i32, seg_offset: i32
     method : 0 = double-reflection rotation-minimizing frame, 1 = the thesis's projection.
     s_max : samples per track in the outputs (``n_samples_max``).
 
-    segment, param_t, position, tangent, curvature, up, binormal, roll, behavior : (out) the
-        ``TrackTable`` arrays ``segment, t, position, ...`` (shapes, dtypes and units there),
+    segment, param_t, position, tangent, curvature, up, roll : (out) the ``TrackTable``
+        arrays ``segment, t, position, ...`` (shapes, dtypes and units there; the table
+        derives ``binormal`` and ``behavior`` from them when they are read),
         C-contiguous and flattened (``a.reshape(-1)``, views): sample ``i_s`` of track ``i_k``
         is row ``i_k * s_max + i_s`` (2-D / 3-D indexing redoes shape arithmetic after every
         store, ~7 % of the kernel on the CPU).
@@ -279,14 +311,15 @@ def kernel_table(ctrl: f64_3d, arc: f64_2d, n_intervals: ti.i32, seg_offset: i32
         i_g = g_first
         p0, p1, p2, p3, a, b, c, start, seg_len, inv_len = func_segment(
             ctrl, arc, n_intervals, seg_start, i_g)
-        r_base, r_added, r_rate0, r_rate1, r_smooth, beh = func_segment_roll(
-            roll_before, seg_roll, roll_slope, roll_smooth, seg_behavior, i_g)
+        r_base, r_added, r_rate0, r_rate1, r_smooth = func_segment_roll(
+            roll_before, seg_roll, roll_slope, roll_smooth, i_g)
         ta, tb, base, inv_width, slope_a, slope_b, hermite = func_interval_data(
             a, b, c, arc, i_g, 0, n_intervals)
         i_g, next_start, j, next_arc = g_first - 1, 0.0, 0, 0.0
         # frame and roll state
         x_prev, t_prev, u = vec3(0.0, 0.0, 0.0), vec3(0.0, 0.0, 0.0), vec3(0.0, 0.0, 0.0)
         last_angle, cos_a, sin_a, trig_age = 0.0, 1.0, 0.0, -1
+        t_anchor, s_anchor = 0.0, 0.0  # the previous sample's t and s_local (solve anchor)
         for i_s in range(n):
             s = i_s * step
             if i_s == n - 1:
@@ -298,8 +331,8 @@ def kernel_table(ctrl: f64_3d, arc: f64_2d, n_intervals: ti.i32, seg_offset: i32
                 i_g, next_start = func_next_segment(seg_start, i_g, g_end, s)
                 p0, p1, p2, p3, a, b, c, start, seg_len, inv_len = func_segment(
                     ctrl, arc, n_intervals, seg_start, i_g)
-                r_base, r_added, r_rate0, r_rate1, r_smooth, beh = func_segment_roll(
-                    roll_before, seg_roll, roll_slope, roll_smooth, seg_behavior, i_g)
+                r_base, r_added, r_rate0, r_rate1, r_smooth = func_segment_roll(
+                    roll_before, seg_roll, roll_slope, roll_smooth, i_g)
                 j = 0
                 next_arc = arc[i_g, 1] if n_intervals > 1 else 1e300
                 fresh = 1
@@ -312,8 +345,9 @@ def kernel_table(ctrl: f64_3d, arc: f64_2d, n_intervals: ti.i32, seg_offset: i32
                 ta, tb, base, inv_width, slope_a, slope_b, hermite = func_interval_data(
                     a, b, c, arc, i_g, j, n_intervals)
             # the curve parameter of s, the point and the unit tangent there
-            t = func_interval_guess(ta, tb, base, inv_width, slope_a, slope_b, hermite, s_local)
-            t = func_newton_t(a, b, c, ta, tb, base, t, s_local)
+            t = func_sample_t(a, b, c, ta, tb, base, inv_width, slope_a, slope_b, hermite,
+                              s_local, fresh, t_anchor, s_anchor)
+            t_anchor, s_anchor = t, s_local
             x = func_position(p0, p1, p2, p3, t)
             tan, kappa = func_tangent_curvature(p0, p1, p2, p3, t)
             # the roll-free up vector follows from the previous sample's
@@ -337,9 +371,7 @@ def kernel_table(ctrl: f64_3d, arc: f64_2d, n_intervals: ti.i32, seg_offset: i32
             segment[row] = i_g - g_first
             param_t[row] = t
             roll[row] = angle
-            behavior[row] = beh
             func_store(position, row, x)
             func_store(tangent, row, tan)
             func_store(curvature, row, kappa)
             func_store(up, row, rolled)
-            func_store(binormal, row, rolled.cross(tan))

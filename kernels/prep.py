@@ -12,7 +12,7 @@ order, so the two agree to rounding (sums of a box may be added in another order
 import taichi as ti
 
 from .train import (SC_BEH, SC_BY, SC_DDUB, SC_DDUT, SC_DDUU, SC_DUB, SC_DUT, SC_DYB,
-                    SC_DYC, SC_KB, SC_KU, SC_NEXT, SC_SEG, SC_TY, SC_UY, SC_Y)
+                    SC_DYC, SC_KB, SC_KU, SC_NEXT, SC_SEG, SC_TY, SC_UY, SC_Y, vec3)
 from .types import f64_2d, f64_3d, i32_1d, i32_2d
 
 # scratch columns
@@ -85,8 +85,7 @@ def func_box_at(a: ti.template(), k: ti.i32, i: ti.i32, col: ti.i32, n: ti.i32, 
 
 
 @ti.kernel
-def kernel_prep_rows(position: f64_3d, tangent: f64_3d, up: f64_3d, binormal: f64_3d,
-                     curvature: f64_3d, tk: f64_2d, half: i32_1d, half_rate: i32_1d,
+def kernel_prep_rows(position: f64_3d, tangent: f64_3d, up: f64_3d, curvature: f64_3d, tk: f64_2d, half: i32_1d, half_rate: i32_1d,
                      segment: i32_2d,
                      seg_start: f64_2d, seg_behavior: i32_2d, n_segments: i32_1d,
                      geo: f64_3d, rows: f64_3d, scratch: f64_3d):
@@ -106,6 +105,9 @@ def kernel_prep_rows(position: f64_3d, tangent: f64_3d, up: f64_3d, binormal: f6
             ku = 0.0
             kb = 0.0
             tau = 0.0
+            t_i = vec3(tangent[k, i, 0], tangent[k, i, 1], tangent[k, i, 2])
+            u_i = vec3(up[k, i, 0], up[k, i, 1], up[k, i, 2])
+            b_i = u_i.cross(t_i)  # the binormal, as TrackTable.binormal derives it
             for a in ti.static(range(3)):
                 du = func_gradient_at(up, k, i, a, n, ds, closed)
                 geo[k, i, a] = position[k, i, a]
@@ -113,14 +115,14 @@ def kernel_prep_rows(position: f64_3d, tangent: f64_3d, up: f64_3d, binormal: f6
                 geo[k, i, 6 + a] = up[k, i, a]
                 geo[k, i, 9 + a] = du
                 ku += curvature[k, i, a] * up[k, i, a]
-                kb += curvature[k, i, a] * binormal[k, i, a]
-                tau += du * binormal[k, i, a]
+                kb += curvature[k, i, a] * b_i[a]
+                tau += du * b_i[a]
             rows[k, i, SC_Y] = position[k, i, 1]
             rows[k, i, SC_TY] = tangent[k, i, 1]
             rows[k, i, SC_KU] = ku
             rows[k, i, SC_KB] = kb
             rows[k, i, SC_UY] = up[k, i, 1]
-            rows[k, i, SC_BY] = binormal[k, i, 1]
+            rows[k, i, SC_BY] = b_i[1]
             scratch[k, i, _TAU] = tau
     # 2: the averaged roll rate and curvature
     for k, i in ti.ndrange(n_k, s_max):

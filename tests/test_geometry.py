@@ -1,6 +1,7 @@
 """Arc-length tables and frames: kernels against closed forms and the NumPy oracle."""
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -9,7 +10,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from conftest import QUARTER_K, arc_segments, helix, random_track, straight, vertical_loop
-from tcoaster import OptionError, Segment, Track, build_table
+from tcoaster import BEHAVIORS, Behavior, OptionError, Segment, Track, build_table
 from tcoaster.geometry.reference import build_table_numpy
 from tcoaster.kernels import arclength, frames
 
@@ -302,3 +303,25 @@ def test_per_track_cpu_tasks_restores_the_compile_settings():
         else:
             assert [getattr(cfg, n) for n in names] == before
     assert [getattr(cfg, n) for n in names] == before
+
+
+def test_binormal_and_behavior_are_derived_on_first_read():
+    rng = np.random.default_rng(21)
+    short, long_ = straight(3.0), random_track(rng, 4)
+    kinds = [Behavior("lift", min_speed=3.0), Behavior(),
+             Behavior("brake", friction=0.2, max_speed=5.0), Behavior()]
+    long_ = Track(long_.name, [dataclasses.replace(s, behavior=b)
+                               for s, b in zip(long_.segments, kinds)])
+    tab = build_table([short, long_], ds=0.1)
+    held = tab.nbytes()
+    assert "binormal" not in tab.__dict__ and "behavior" not in tab.__dict__
+    b = tab.binormal
+    assert tab.nbytes() == held + b.nbytes
+    np.testing.assert_array_equal(b, np.cross(tab.up, tab.tangent))
+    n = int(tab.n_samples[1])
+    ids = tab.seg_behavior[1, tab.segment[1, :n]]
+    np.testing.assert_array_equal(tab.behavior[1, :n], ids)
+    assert set(ids.tolist()) == {BEHAVIORS.index(k) for k in ("track", "lift", "brake")}
+    m = int(tab.n_samples[0])
+    assert tab.behavior.dtype == np.int32 and not tab.behavior[0, m:].any()
+    assert not b[0, m:].any()

@@ -195,6 +195,5 @@ def build_table_numpy(tracks, ds: float = 0.05, *, frame_method: str = "rmf") ->
     full = segment_fields(batch, frame_method, ds_k, n_samples, length, offset, starts, seg,
                             arc_flat)
     return TrackTable(**{**full, "position": position, "tangent": tangent, "up": grid(u),
-                         "binormal": grid(np.cross(u, tn)), "curvature": grid(kappa),
-                         "roll": grid(angle), "segment": grid(g - offset[kk], 0, np.int32),
-                         "t": grid(t), "behavior": grid(seg["behavior"][g], 0, np.int32)})
+                         "curvature": grid(kappa), "roll": grid(angle),
+                         "segment": grid(g - offset[kk], 0, np.int32), "t": grid(t)})

@@ -10,6 +10,7 @@ is the start and the last is exactly the end (for a closed track it coincides wi
 from __future__ import annotations
 
 import contextlib
+import functools
 import math
 from dataclasses import dataclass
 from typing import Iterator, Sequence
@@ -24,8 +25,9 @@ FRAME_METHODS = ("rmf", "thesis")
 ARC_INTERVALS = 32
 #: Smallest sample spacing accepted (m).
 MIN_DS = 1e-3
-#: Bytes a table holds per sample (17 float64 + 2 int32).
-BYTES_PER_SAMPLE = 17 * 8 + 2 * 4
+#: Bytes the sample kernel writes per sample (14 float64 + 1 int32); ``binormal`` and
+#: ``behavior`` are derived on first use (another 3 float64 + 1 int32 each time they are).
+BYTES_PER_SAMPLE = 14 * 8 + 4
 
 
 @dataclass(frozen=True, eq=False)
@@ -66,8 +68,13 @@ class TrackTable:
         Arc length (m) from the segment start at ``t = j / ARC_INTERVALS``.
     position : ndarray[K, S, 3]
         Centreline point (m).
-    tangent, up, binormal : ndarray[K, S, 3]
-        Orthonormal frame; ``binormal = up x tangent`` points to the rider's left.
+    tangent, up : ndarray[K, S, 3]
+        Unit tangent and up vector.
+    binormal : ndarray[K, S, 3]
+        ``up x tangent``, completing the orthonormal frame; points to the rider's left.
+        Derived from ``up`` and ``tangent`` on first use and kept (the sample kernel does not
+        write it: most consumers never read it, and the stores and fresh pages were a tenth
+        of ``build_table``'s time).
     curvature : ndarray[K, S, 3]
         Curvature vector ``dT/ds`` (1/m); its norm is the curvature.
     roll : ndarray[K, S]
@@ -77,7 +84,8 @@ class TrackTable:
     t : ndarray[K, S]
         Bézier parameter within that segment.
     behavior : ndarray[K, S] int32
-        Behaviour id of the sample's segment.
+        Behaviour id of the sample's segment (0 in the padding); derived from ``segment``
+        and ``seg_behavior`` on first use.
     up_start : ndarray[K, 3]
         The tracks' start up vectors as given in the files.
     """
@@ -98,13 +106,24 @@ class TrackTable:
     position: np.ndarray
     tangent: np.ndarray
     up: np.ndarray
-    binormal: np.ndarray
     curvature: np.ndarray
     roll: np.ndarray
     segment: np.ndarray
     t: np.ndarray
-    behavior: np.ndarray
     up_start: np.ndarray
+
+    @functools.cached_property
+    def binormal(self) -> np.ndarray:
+        """``up x tangent`` per sample, ``[K, S, 3]`` (zero in the padding)."""
+        return np.cross(self.up, self.tangent)
+
+    @functools.cached_property
+    def behavior(self) -> np.ndarray:
+        """Behaviour id of each sample's segment, ``[K, S]`` int32 (zero in the padding)."""
+        rows = np.arange(self.n_tracks)[:, None]
+        out = self.seg_behavior[rows, np.minimum(self.segment, self.seg_behavior.shape[1] - 1)]
+        out[np.arange(self.segment.shape[1])[None, :] >= self.n_samples[:, None]] = 0
+        return out.astype(np.int32)
 
     @property
     def n_tracks(self) -> int:
@@ -139,9 +158,10 @@ class TrackTable:
 
     def nbytes(self) -> int:
         """Memory held by the per-sample arrays (bytes)."""
-        return sum(a.nbytes for a in (self.position, self.tangent, self.up, self.binormal,
-                                      self.curvature, self.roll, self.segment, self.t,
-                                      self.behavior))
+        held = [self.position, self.tangent, self.up, self.curvature, self.roll,
+                self.segment, self.t]
+        held += [self.__dict__[name] for name in ("binormal", "behavior") if name in self.__dict__]
+        return sum(a.nbytes for a in held)
 
 
 def _as_tracks(tracks: Track | Sequence[Track]) -> tuple[Track, ...]:
@@ -384,23 +404,20 @@ def build_table(tracks: Track | Sequence[Track], ds: float = 0.05, *,
     profile = roll_profile(batch, offset, seg_len, roll_rad)
     # padding past n_samples[k] stays zero: the kernel writes only live samples
     vec_shape, row_shape = (k_count, s_max, 3), (k_count, s_max)
-    position, tangent, curvature, up, binormal = (np.zeros(vec_shape) for _ in range(5))
+    position, tangent, curvature, up = (np.zeros(vec_shape) for _ in range(4))
     param_t, roll = np.zeros(row_shape), np.zeros(row_shape)
     segment = np.zeros(row_shape, dtype=np.int32)
-    behavior = np.zeros(row_shape, dtype=np.int32)
     with per_track_cpu_tasks():
         frames.kernel_table(ctrl, arc_flat, ARC_INTERVALS, offset, starts_flat,
                             profile["roll_before"], roll_rad, profile["roll_slope"],
-                            profile["roll_smooth"], seg["behavior"], n_samples, ds_k, length,
+                            profile["roll_smooth"], n_samples, ds_k, length,
                             seg["up_start"], method, s_max,
                             *(a.reshape(-1) for a in (segment, param_t, position, tangent,
-                                                      curvature, up, binormal, roll,
-                                                      behavior)))
+                                                      curvature, up, roll)))
     fields = segment_fields(batch, frame_method, ds_k, n_samples, length, offset, starts_flat,
                             seg, arc_flat)
-    return TrackTable(**fields, position=position, tangent=tangent, up=up, binormal=binormal,
-                      curvature=curvature, roll=roll, segment=segment, t=param_t,
-                      behavior=behavior)
+    return TrackTable(**fields, position=position, tangent=tangent, up=up,
+                      curvature=curvature, roll=roll, segment=segment, t=param_t)
 
 
 def segment_fields(batch, frame_method, ds_k, n_samples, length, offset, starts, seg,

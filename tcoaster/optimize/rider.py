@@ -43,7 +43,8 @@ def frame_terms(table, k: int, width: float | None = None) -> dict[str, np.ndarr
     default: the simulator's own for this track, :func:`tcoaster.physics.prep.frame_smoothing`)."""
     n = int(table.n_samples[k])
     ds, closed = float(table.ds[k]), bool(table.closed[k])
-    t, u, b = table.tangent[k, :n], table.up[k, :n], table.binormal[k, :n]
+    t, u = table.tangent[k, :n], table.up[k, :n]
+    b = np.cross(u, t)  # TrackTable.binormal of this track alone
     kap = table.curvature[k, :n]
     ku, kb = (kap * u).sum(-1), (kap * b).sum(-1)
     tau = (_periodic_gradient(u, ds, closed) * b).sum(-1)
