@@ -15,7 +15,7 @@ The slow baselines run on the first ``--baseline`` candidates only; every rate i
 so they compare. Kernel compilation is excluded (one warm-up evaluation first). Prints where the
 batched time goes (candidates, geometry, screening, physics, objective).
 
-    python benchmarks/optimize.py [--populations 16 256 4096] [--baseline 16] [--arch cpu]
+    python benchmarks/optimize.py [--populations 16 256 4096] [--baseline 16] [--generations 1]
 """
 from __future__ import annotations
 
@@ -107,6 +107,10 @@ def main() -> None:
     ap.add_argument("--populations", type=int, nargs="+", default=[16, 256, 4096])
     ap.add_argument("--baseline", type=int, default=16,
                     help="candidates the slow baselines run (rates are per candidate)")
+    ap.add_argument("--generations", type=int, default=1,
+                    help="evaluate each population this many times with fresh candidates, as "
+                         "successive CMA-ES generations (the first pays the process's first "
+                         "touch of its large arrays; later ones are the steady state)")
     ap.add_argument("--arch", default="cpu")
     args = ap.parse_args()
     arch = runtime.init(args.arch)
@@ -124,14 +128,17 @@ def main() -> None:
           f"{'x numpy':>8}   where the time goes (s): candidates geometry screening physics "
           "objective")
     for n in args.populations:
-        offs = population(spec, n, seed=2)
-        # a generation of n candidates is one batch (chunked only by the memory bound)
-        seconds, timing = batched(dataclasses.replace(spec, population=n), offs)
-        rate = n / seconds
-        print(f"{n:>10} {chunk_size(dataclasses.replace(spec, population=n)):>6} {seconds:>8.2f} {rate:>8.1f} "
-              f"{rate / (n_base / t_one):>12.1f} {rate / (n_base / t_np):>8.1f}   "
-              f"{timing.candidates:.2f} {timing.geometry:.2f} {timing.screening:.2f} "
-              f"{timing.physics:.2f} {timing.objective:.2f}", flush=True)
+        for generation in range(args.generations):
+            offs = population(spec, n, seed=2 + generation)
+            # a generation of n candidates is one batch (chunked only by the memory bound)
+            seconds, timing = batched(dataclasses.replace(spec, population=n), offs)
+            rate = n / seconds
+            label = f"{n}" if args.generations == 1 else f"{n} g{generation + 1}"
+            print(f"{label:>10} {chunk_size(dataclasses.replace(spec, population=n)):>6} "
+                  f"{seconds:>8.2f} {rate:>8.1f} "
+                  f"{rate / (n_base / t_one):>12.1f} {rate / (n_base / t_np):>8.1f}   "
+                  f"{timing.candidates:.2f} {timing.geometry:.2f} {timing.screening:.2f} "
+                  f"{timing.physics:.2f} {timing.objective:.2f}", flush=True)
 
 
 if __name__ == "__main__":

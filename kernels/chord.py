@@ -114,3 +114,35 @@ def kernel_chord_back(geo: f64_3d, tk: f64_2d, car_lengths: f64_1d, max_iteratio
                 if done:
                     break
             back[k, j, i] = x
+
+
+@ti.kernel
+def kernel_train_chain(back: f64_3d, tk: f64_2d, car: f64_2d, n_cars: ti.i32, chain: f64_3d):
+    """``chain[k, i, c]``: arc distance (m) from the train's front at sample ``i`` of track
+    ``k`` back to car ``c``'s back point, from the chord back offsets ``back[k, j, i]`` of
+    length-table entry ``j = car[c, 0]`` and the gaps ``car[c, 1]`` (m) after each car:
+    :func:`tcoaster.physics.prep.train_back_table`'s recipe, the same operations in the same
+    order, for every track and sample at once. Samples past ``n_samples`` are left as they
+    are."""
+    for k, i in ti.ndrange(chain.shape[0], chain.shape[1]):
+        n = ti.cast(tk[k, 3], ti.i32)
+        if i < n:
+            ds = tk[k, 0]
+            length = tk[k, 1]
+            closed = tk[k, 2] > 0.5
+            inv_ds = tk[k, 4]
+            inv_length = tk[k, 5]
+            s = i * ds
+            f = s
+            for c in range(n_cars):
+                li = ti.cast(car[c, 0], ti.i32)
+                fw = f
+                if closed:
+                    fw = f - length * ti.floor(f * inv_length)
+                j = ti.min(ti.max(ti.cast(ti.floor(fw * inv_ds), ti.i32), 0), n - 2)
+                w = (fw - j * ds) * inv_ds
+                d0 = back[k, li, j]
+                d1 = back[k, li, j + 1]
+                b = f - (d0 + w * (d1 - d0))
+                chain[k, i, c] = s - b
+                f = b - car[c, 1]

@@ -116,3 +116,19 @@ def test_kernel_tables_are_deterministic():
     assert np.array_equal(a["back"][2], c["back"][0])
     assert np.array_equal(a["sc_rows"].reshape(3, -1, a["sc_rows"].shape[1])[1],
                           c["sc_rows"])
+
+
+def test_chain_kernel_matches_the_numpy_chain():
+    from tcoaster.physics.prep import train_back_table, train_back_table_kernel
+
+    tracks = [read_track(resolve_track(n)) for n in ("default", "shuttle", "loop")]
+    tracks.append(vertical_loop(8.0))
+    prep = prepare(build_table(tracks, ds=0.1), np.array([1.5, 2.0, 3.1]))
+    car = np.zeros((6, 4))
+    car[:, 0] = [0, 1, 2, 1, 0, 2]
+    car[:, 1] = [0.3, 0.5, 0.2, 0.4, 0.1, 0.0]
+    a, b = train_back_table(prep, car, 6), train_back_table_kernel(prep, car, 6)
+    assert a.shape == b.shape == (4, prep["sc"].shape[1], 6)
+    assert np.abs(a - b).max() <= 1e-12
+    assert a[:, 1:, 0].max() > 1.4  # the first car's chord is a real length, not padding
+    assert np.array_equal(a == 0.0, b == 0.0)  # padding stays zero in both

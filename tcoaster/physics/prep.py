@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..geometry.table import TrackTable
+from ..geometry.table import TrackTable, per_track_cpu_tasks
 
 STATION_IDS = (4, 5)
 #: Most iterations of the chord solve (:func:`chord_back_offsets`; 3-5 are needed on a smooth
@@ -217,6 +217,23 @@ def chord_back_kernel(geo: np.ndarray, tk: np.ndarray, car_lengths: np.ndarray,
     kernel_chord_back(np.ascontiguousarray(geo), np.ascontiguousarray(tk),
                       np.ascontiguousarray(car_lengths, dtype=np.float64), CHORD_NEWTON_STEPS,
                       back)
+
+
+def train_back_table_kernel(prep: dict, car: np.ndarray, n_cars: int) -> np.ndarray:
+    """:func:`train_back_table` in one kernel launch over every track and sample
+    (:func:`tcoaster.kernels.chord.kernel_train_chain`; the same arithmetic, so the two
+    agree to rounding)."""
+    from .. import runtime
+
+    runtime.ensure_init()
+    from ..kernels.chord import kernel_train_chain
+
+    k_count, s_max = prep["sc"].shape[:2]
+    out = np.zeros((k_count, s_max, max(int(n_cars), 1)))
+    if int(n_cars) > 0:
+        kernel_train_chain(np.ascontiguousarray(prep["back"]), np.ascontiguousarray(prep["tk"]),
+                           np.ascontiguousarray(car, dtype=np.float64), int(n_cars), out)
+    return out
 
 
 def train_back_table(prep: dict, car: np.ndarray, n_cars: int) -> np.ndarray:
@@ -443,11 +460,12 @@ def _prepare_kernel(table: TrackTable, car_lengths: np.ndarray, smoothing: float
     geo = np.zeros((k_count, s_max, 12))
     rows = np.zeros((k_count, s_max, kt.NSC_ROW))
     c = np.ascontiguousarray
-    kernel_prep_rows(c(table.position), c(table.tangent), c(table.up), c(table.binormal),
-                     c(table.curvature), tk, half, half_rate, c(table.segment, dtype=np.int32),
-                     c(table.seg_start), c(table.seg_behavior, dtype=np.int32),
-                     c(table.n_segments, dtype=np.int32), geo, rows,
-                     np.zeros((k_count, s_max, 4)))
+    with per_track_cpu_tasks():  # one CPU task per track (the kernel's docstring)
+        kernel_prep_rows(c(table.position), c(table.tangent), c(table.up), c(table.curvature),
+                         tk, half, half_rate, c(table.segment, dtype=np.int32),
+                         c(table.seg_start), c(table.seg_behavior, dtype=np.int32),
+                         c(table.n_segments, dtype=np.int32), geo, rows,
+                         np.zeros((k_count, s_max, 4)))
     back = np.zeros((k_count, len(car_lengths), s_max))
     chord_back_kernel(geo, tk, car_lengths, back)
     run_end = np.zeros(table.seg_behavior.shape)

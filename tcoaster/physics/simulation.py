@@ -572,12 +572,13 @@ def _chain(table: TrackTable, prep: dict, lengths: np.ndarray, car: np.ndarray,
            n_cars: int, backend: str = "kernel") -> np.ndarray:
     """:func:`tcoaster.physics.prep.train_back_table`, cached per table, train and the
     backend that prepared ``prep``."""
-    from .prep import train_back_table
+    from .prep import train_back_table, train_back_table_kernel
 
     per_table = _PREP_CACHE.setdefault(table, {})
     key = ("chain", backend, tuple(float(x) for x in lengths), car[:n_cars].tobytes())
     if key not in per_table:
-        per_table[key] = train_back_table(prep, car, n_cars)
+        make = train_back_table if backend == "numpy" else train_back_table_kernel
+        per_table[key] = make(prep, car, n_cars)
     return per_table[key]
 
 
