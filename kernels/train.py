@@ -293,6 +293,38 @@ def func_behaviour_forces(r0: ti.template(), sw: ti.f64, i: ti.i32, v: ti.f64, p
 
 
 @ti.func
+def func_heartline_g(v: ti.f64, a_t: ti.f64, h: ti.f64, gravity: ti.f64, inv_g: ti.f64,
+                     lv: ti.template()) -> vec3:
+    """``(g_vert, g_lat, g_long)`` ``h`` m above the track from a car's interpolated scalars
+    ``lv``: ``f = a_t t + v^2 (kappa + h u'') + a_t h u' - g_vec`` projected on (u, b, t),
+    divided by ``gravity`` (``inv_g = 1 / gravity``)."""
+    v2 = v * v
+    return vec3((v2 * (lv[SC_KU] + h * lv[SC_DDUU]) + gravity * lv[SC_UY]) * inv_g,
+                (a_t * h * lv[SC_DUB] + v2 * (lv[SC_KB] + h * lv[SC_DDUB])
+                 + gravity * lv[SC_BY]) * inv_g,
+                (a_t * (1.0 + h * lv[SC_DUT]) + v2 * h * lv[SC_DDUT]
+                 + gravity * lv[SC_TY]) * inv_g)
+
+
+@ti.func
+def func_car_mass_points(s: ti.f64, i_v: ti.i32, k: ti.i32, track: ti.template(),
+                         train: ti.template()):
+    """Each car's sample interval and weight at its mass point for a train whose front is
+    at ``s`` (:func:`func_car_points`, as :func:`func_eval` places the cars): returns
+    ``(interval, weight)``, vectors of ``MAX_CARS``."""
+    tn = func_track_numbers(track, k)
+    s0 = func_wrap(s, tn.length, tn.inv_length, tn.closed)
+    i0 = func_interval(s0, tn.inv_ds, tn.n)
+    w0 = (s0 - i0 * tn.ds) * tn.inv_ds
+    ci = ti.Vector([0] * MAX_CARS, ti.i32)
+    cw = vec16(0.0)
+    csp = vec16(0.0)
+    csw = vec16(0.0)
+    func_car_points(s0, i0, w0, train.vncar[i_v], k, tn, track, train, ci, cw, csp, csw)
+    return ci, cw
+
+
+@ti.func
 def func_car_gforces(v: ti.f64, a_t: ti.f64, h: ti.f64, gravity: ti.f64, inv_g: ti.f64,
                      lv: ti.template(), extremes: ti.template()):
     """One car's analytic g-forces at the heartline ``h`` (m) from its interpolated scalars
@@ -300,13 +332,10 @@ def func_car_gforces(v: ti.f64, a_t: ti.f64, h: ti.f64, gravity: ti.f64, inv_g: 
 
     ``f = a_t t + v^2 (kappa + h u'') + a_t h u' - g_vec`` projected on (u, b, t).
     """
-    ty = lv[SC_TY]
-    v2 = v * v
-    gv = (v2 * (lv[SC_KU] + h * lv[SC_DDUU]) + gravity * lv[SC_UY]) * inv_g
-    gl = (a_t * h * lv[SC_DUB]
-          + v2 * (lv[SC_KB] + h * lv[SC_DDUB]) + gravity * lv[SC_BY]) * inv_g
-    glo = (a_t * (1.0 + h * lv[SC_DUT])
-           + v2 * h * lv[SC_DDUT] + gravity * ty) * inv_g
+    g = func_heartline_g(v, a_t, h, gravity, inv_g, lv)
+    gv = g[0]
+    gl = g[1]
+    glo = g[2]
     # comparisons, not ti.max/ti.min: those keep NaN semantics (three instructions each on
     # x86); the values are never NaN here
     extremes.v_max = gv if gv > extremes.v_max else extremes.v_max
@@ -334,11 +363,7 @@ def func_front_gforces(v: ti.f64, a_t: ti.f64, h: ti.f64, gravity: ti.f64, inv_g
              (v2 * lv[SC_KB] + gravity * lv[SC_BY]) * inv_g,
              (a_t + gravity * lv[SC_TY]) * inv_g)
     if h != 0.0:  # a branch, so that the track's g (the default) loads only its five scalars
-        g = vec3((v2 * (lv[SC_KU] + h * lv[SC_DDUU]) + gravity * lv[SC_UY]) * inv_g,
-                 (a_t * h * lv[SC_DUB] + v2 * (lv[SC_KB] + h * lv[SC_DDUB])
-                  + gravity * lv[SC_BY]) * inv_g,
-                 (a_t * (1.0 + h * lv[SC_DUT]) + v2 * h * lv[SC_DDUT]
-                  + gravity * lv[SC_TY]) * inv_g)
+        g = func_heartline_g(v, a_t, h, gravity, inv_g, lv)
     return g
 
 
@@ -377,18 +402,10 @@ def func_seat_pass(s: ti.f64, v: ti.f64, a_t: ti.f64, dt: ti.f64, i_v: ti.i32, k
     g. A pass of its own over the cars (the same mass points and interpolation as
     :func:`func_eval`), run once per step and only with seats, so the step without seats does
     no seat work."""
-    tn = func_track_numbers(track, k)
     gravity = train.vpar[i_v][VP_G]
     inv_g = 1.0 / gravity
-    s0 = func_wrap(s, tn.length, tn.inv_length, tn.closed)
-    i0 = func_interval(s0, tn.inv_ds, tn.n)
-    w0 = (s0 - i0 * tn.ds) * tn.inv_ds
     ncar = train.vncar[i_v]
-    ci = ti.Vector([0] * MAX_CARS, ti.i32)
-    cw = vec16(0.0)
-    csp = vec16(0.0)
-    csw = vec16(0.0)
-    func_car_points(s0, i0, w0, ncar, k, tn, track, train, ci, cw, csp, csw)
+    ci, cw = func_car_mass_points(s, i_v, k, track, train)
     n_rows = track.samp_seg.shape[1]
     n_seat = ti.cast(cfg[CFG_NSEAT], ti.i32)
     negative = vec16(0.0)
@@ -426,36 +443,25 @@ def func_record_gforces(t: ti.f64, s: ti.f64, v: ti.f64, a_t: ti.f64, g0: ti.tem
     ``4 + c (3 + 3 n_seats)`` its heartline
     ``(g_vert, g_lat, g_long)`` and each seat's (the formulas of :func:`func_car_gforces` and
     :func:`func_seat_gforces`, at the same mass points and interpolation)."""
-    tn = func_track_numbers(track, k)
     gravity = train.vpar[i_v][VP_G]
     inv_g = 1.0 / gravity
     h = train.vpar[i_v][VP_H]
-    s0 = func_wrap(s, tn.length, tn.inv_length, tn.closed)
-    i0 = func_interval(s0, tn.inv_ds, tn.n)
-    w0 = (s0 - i0 * tn.ds) * tn.inv_ds
     ncar = train.vncar[i_v]
-    ci = ti.Vector([0] * MAX_CARS, ti.i32)
-    cw = vec16(0.0)
-    csp = vec16(0.0)
-    csw = vec16(0.0)
-    func_car_points(s0, i0, w0, ncar, k, tn, track, train, ci, cw, csp, csw)
+    ci, cw = func_car_mass_points(s, i_v, k, track, train)
     n_rows = track.samp_seg.shape[1]
     n_seat = ti.cast(cfg[CFG_NSEAT], ti.i32)
     rec[i_v, row, 0] = t
     for q in ti.static(range(3)):
         rec[i_v, row, 1 + q] = g0[q]
-    v2 = v * v
     for c in range(ncar):
         idx = func_row(k, n_rows, ci[c])
         r0 = track.sc[idx]
         w = cw[c]
         lv = r0 + w * (track.sc[idx + 1] - r0)
         base = 4 + c * (3 + 3 * n_seat)
-        rec[i_v, row, base] = (v2 * (lv[SC_KU] + h * lv[SC_DDUU]) + gravity * lv[SC_UY]) * inv_g
-        rec[i_v, row, base + 1] = (a_t * h * lv[SC_DUB] + v2 * (lv[SC_KB] + h * lv[SC_DDUB])
-                                   + gravity * lv[SC_BY]) * inv_g
-        rec[i_v, row, base + 2] = (a_t * (1.0 + h * lv[SC_DUT]) + v2 * h * lv[SC_DDUT]
-                                   + gravity * lv[SC_TY]) * inv_g
+        g_car = func_heartline_g(v, a_t, h, gravity, inv_g, lv)
+        for q in ti.static(range(3)):
+            rec[i_v, row, base + q] = g_car[q]
         if n_seat > 0:
             dkb = train.seat_dkb[idx] + w * (train.seat_dkb[idx + 1] - train.seat_dkb[idx])
             for j in range(n_seat):

@@ -514,6 +514,9 @@ def test_bad_variants_raise_option_error():
         with pytest.raises(OptionError):
             simulate(polyline([(0, 1, 0), (50, 1, 0)]), Train(), SimParams(), var,
                      duration=0.01)
+    with pytest.raises(OptionError, match="variants: expected a tcoaster.Variants, found dict"):
+        simulate(polyline([(0, 1, 0), (50, 1, 0)]), Train(), SimParams(),
+                 {"car_mass": [500.0]}, duration=0.01)
 
 
 @pytest.mark.parametrize("position, needle", [

@@ -478,7 +478,9 @@ def variant_arrays(table: TrackTable, train: Train, params: SimParams,
     ``variants``; validates every value (``OptionError``)."""
     from ..kernels import physics as kp
 
-    variants = variants or Variants()
+    variants = Variants() if variants is None else variants
+    _check(isinstance(variants, Variants),
+           f"variants: expected a tcoaster.Variants, found {type(variants).__name__}")
     n = variants.size()
     k_count = table.n_tracks
     if variants.track_index is None and k_count > 1:
