@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import io
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -251,9 +252,25 @@ def test_non_numeric_and_nan(value, expected):
     assert (err.line, err.field, err.expected) == (3, "FrontY", expected)
 
 
+@pytest.mark.parametrize("column,value,field,expected", [
+    (1, "1e300", "PosX", "a coordinate within +-100000 m"),
+    (3, "-100000.5", "PosZ", "a coordinate within +-100000 m"),
+    (4, "1e300", "FrontX", "a unit-vector component within +-1"),
+    (12, "-7", "UpZ", "a unit-vector component within +-1")])
+def test_out_of_range_numbers_are_refused_where_they_stand(column, value, field, expected):
+    # 1e300 passed the finite check and then overflowed the step lengths (a RuntimeWarning
+    # and a misleading "Front 90 degrees off")
+    rows = _rows()
+    rows[2][column] = value
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        err = _error(_text(rows))
+    assert (err.line, err.field, err.expected) == (4, field, expected)
+
+
 def test_non_unit_and_non_orthogonal_frames():
     rows = _rows()
-    rows[3][11] = "1.01"
+    rows[3][12] = "0.2"  # every component within +-1, the length 1.02
     err = _error(_text(rows))
     assert (err.line, err.field) == (5, "UpX..UpZ")
     rows = _rows()

@@ -27,7 +27,7 @@ from typing import Iterable
 import numpy as np
 
 from ..errors import OptionError, TrackFormatError
-from .model import Track
+from .model import MAX_COORDINATE_M, Track
 from ..atomic import atomic_open
 
 #: Column names of NL2's track spline export, in file order (written quoted).
@@ -310,6 +310,14 @@ def parse_nl2csv(lines: Iterable[str], file: str = "<csv>") -> Nl2Samples:
                                        repr(_clean(text))) from None
             if not math.isfinite(value):
                 raise TrackFormatError(file, line, name, "a finite number", repr(_clean(text)))
+            if name.startswith("Pos") and abs(value) > MAX_COORDINATE_M:
+                raise TrackFormatError(file, line, name,
+                                       f"a coordinate within +-{MAX_COORDINATE_M:g} m",
+                                       repr(_clean(text)))
+            if name[-1] in "XYZ" and not name.startswith("Pos") \
+                    and abs(value) > 1.0 + FRAME_TOLERANCE:
+                raise TrackFormatError(file, line, name,
+                                       "a unit-vector component within +-1", repr(_clean(text)))
             values[name] = value
         if counter is not None:
             if first_no is None:
