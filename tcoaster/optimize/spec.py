@@ -37,7 +37,7 @@ from typing import Any, Mapping
 
 from ..errors import OptionError, TcoasterError
 from ..physics.simulation import END_STATES, SUMMARY_KEYS, SimParams, Train
-from ..track.model import Track
+from ..track.model import MAX_COORDINATE_M, MAX_ROLL_DEG, Track
 
 TOP_KEYS = ("track", "seed", "population", "generations", "sigma", "end_state", "simulate",
             "free", "goal")
@@ -206,12 +206,16 @@ def _simulate(path, table: Any) -> tuple[Train, SimParams, dict]:
     return train, params, {**train_opts, **param_opts}
 
 
-def _range(path, where, entry) -> tuple[float, float]:
+def _range(path, where, entry, bound: float | None = None, unit: str = "") -> tuple[float, float]:
+    """The ``range = [low, high]`` of a free variable, within ``+-bound`` when given."""
     rng = entry.get("range")
     if not isinstance(rng, list) or len(rng) != 2:
         _fail(path, where, "range", f"expected [low, high], found {rng!r}")
     low = _number(path, where, "range", rng[0])
     high = _number(path, where, "range", rng[1])
+    if bound is not None and max(abs(low), abs(high)) > bound:
+        _fail(path, where, "range", f"expected offsets within +-{bound:g}{unit}, found "
+                                    f"[{low:g}, {high:g}]")
     if not low < high:
         _fail(path, where, "range", f"expected low < high, found [{low:g}, {high:g}]")
     if not low <= 0.0 <= high:
@@ -283,7 +287,9 @@ def _free(path, i: int, entry: Any, track: Track, recipe: dict | None = None) ->
             _fail(path, where, "axis", "not for roll")
     elif axis not in AXES:
         _fail(path, where, "axis", f"expected one of x, y, z, found {axis!r}")
-    low, high = _range(path, where, entry)
+    # offsets a track can hold: a coordinate range (m), or the roll a segment may add (deg)
+    bound, unit = (MAX_ROLL_DEG, " degrees") if op == "roll" else (MAX_COORDINATE_M, " m")
+    low, high = _range(path, where, entry, bound, unit)
     return FreeVar(op, int(index), side, axis, low, high)
 
 
