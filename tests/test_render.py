@@ -347,6 +347,11 @@ def test_cli_render(tmp_path, capsys):
     (["--start", "20", "--end", "10"], "--end: expected a time after --start (20 s)"),
     (["--start", "-1"], "--start"),
     (["--end", "5", "--duration", "2"], "--end"),
+    (["--fps", "1e9"], "--fps: expected at most 1000 frames per second"),
+    (["--fps", "1000", "--duration", "2000"],
+     "--fps: expected at most 1000000 frames in the video, found 2000000"),
+    (["--start", "1e9"], "--start: expected a video ending before ride time 1e+07 s"),
+    (["--start", "nan"], "--start: expected a finite number, found nan"),
 ])
 def test_cli_errors(tmp_path, argv, text):
     with pytest.raises(OptionError) as err:

@@ -119,13 +119,22 @@ def _style(style, track):
     return style_for_track(track, style)
 
 
+#: Highest frame rate accepted (frames per second).
+MAX_FPS = 1000.0
+#: Most frames one video may hold (9.3 hours at 30 fps).
+MAX_FRAMES = 1_000_000
+#: The simulator's longest run (s; ``SimParams.duration``'s upper bound).
+MAX_RIDE_S = 1e7
+
+
 def _check_number(value, name: str, *, positive=False, integer=False):
     if value is None:
         return None
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
         raise OptionError(f"--{name}: expected a number, found {value!r}")
     if not math.isfinite(float(value)) or (positive and value <= 0):
-        raise OptionError(f"--{name}: expected a number > 0, found {value}")
+        raise OptionError(f"--{name}: expected a {'number > 0' if positive else 'finite number'}"
+                          f", found {value}")
     if integer and int(value) != value:
         raise OptionError(f"--{name}: expected an integer, found {value}")
     return value
@@ -302,6 +311,8 @@ def _check_ride_options(out, *, camera: str, camera_path, size, fps: float,
     elif camera not in CAMERAS:
         raise OptionError(f"--camera: expected one of {', '.join(CAMERAS)}, found {camera!r}")
     _check_number(fps, "fps", positive=True)
+    if fps > MAX_FPS:
+        raise OptionError(f"--fps: expected at most {MAX_FPS:g} frames per second, found {fps:g}")
     _check_number(duration, "duration", positive=True)
     _check_number(frames, "frames", positive=True, integer=True)
     _check_number(zoom, "zoom", positive=True)
@@ -319,6 +330,19 @@ def _check_ride_options(out, *, camera: str, camera_path, size, fps: float,
             raise OptionError(f"--end: expected a time after --start ({start:g} s), found "
                               f"{float(end):g}")
         end = float(end)
+    # the ride is simulated up to the last frame, within the simulator's longest run
+    last = start + (duration if duration is not None else
+                    frames / fps if frames is not None else 0.0) if end is None else end
+    if last + 1.0 > MAX_RIDE_S:
+        name = "end" if end is not None else "duration" if duration is not None else \
+            "frames" if frames is not None else "start"
+        raise OptionError(f"--{name}: expected a video ending before ride time "
+                          f"{MAX_RIDE_S - 1.0:g} s, found one ending at {last:g} s")
+    count = frames if frames is not None else round(duration * fps) if duration is not None \
+        else round((end - start) * fps) if end is not None else 0
+    if count > MAX_FRAMES:
+        raise OptionError(f"--{'frames' if frames is not None else 'fps'}: expected at most "
+                          f"{MAX_FRAMES} frames in the video, found {count}")
     if ssaa not in (1, 2):
         raise OptionError(f"--ssaa: expected 1 or 2, found {ssaa!r}")
     _check_number(cars, "cars", positive=True, integer=True)
@@ -690,8 +714,8 @@ def ride_triangle_counts(table, style, mesh, fps: float = 30.0) -> dict:
     from ..physics.simulation import SimParams, Train
     from .scene import CAR_GAP, TrackPath
 
-    if not (fps > 0):
-        raise OptionError(f"--fps: expected a number > 0, found {fps}")
+    if not (0 < fps <= MAX_FPS):
+        raise OptionError(f"--fps: expected a number in (0, {MAX_FPS:g}], found {fps}")
     path = TrackPath(table)
     rows, summary = simulate_ride(table, Train.uniform(5, 600.0, style.car.length, CAR_GAP),
                                   SimParams())
