@@ -21,7 +21,44 @@ def _import_taichi():
     os.environ.setdefault("TI_ENABLE_PYBUF", "0")  # else a wrapped stdout makes Taichi log
     with contextlib.redirect_stdout(io.StringIO()):
         import taichi as ti
+    _short_source_positions(ti)
     return ti
+
+
+def _short_source_positions(ti) -> None:
+    """Make Taichi 1.7's kernel front end note each statement's source position as
+    ``File "...", line N, in func:`` and the source line, without the caret line under it.
+
+    Taichi's AST transformer formats that note, wrapped by :class:`textwrap.TextWrapper` with
+    a caret hint, for every statement and expression of every kernel it materializes -- in
+    every process, the offline cache notwithstanding (the cache skips compiling, not the
+    front end) -- although only a compile error ever prints it. With the ~15 kernels a ride
+    video uses that was ~3 s of each command's start (measured on the 2-core EPYC VM,
+    2026-12-17: ``tcoaster simulate default`` 4.2-4.3 -> 3.1 s, ``tcoaster render default
+    --frames 1`` 9.2 -> 6.2 s; the compiled kernels and their cache keys are the same).
+    Applied only to the Taichi 1.7 front end it was measured on; ``TCOASTER_TAICHI_POS_INFO=full``
+    keeps Taichi's own.
+    """
+    version = getattr(ti, "__version__", ())
+    if isinstance(version, str):
+        version = tuple(version.split("."))
+    if os.environ.get("TCOASTER_TAICHI_POS_INFO", "short") == "full" or \
+            tuple(str(v) for v in version[:2]) != ("1", "7"):
+        return
+    try:
+        from taichi.lang.ast.ast_transformer_utils import ASTTransformerContext
+    except ImportError:  # pragma: no cover - another Taichi layout
+        return
+    if not callable(getattr(ASTTransformerContext, "get_pos_info", None)) or \
+            getattr(ASTTransformerContext.get_pos_info, "_tcoaster", False):
+        return
+
+    def get_pos_info(self, node) -> str:
+        return (f'File "{self.file}", line {node.lineno + self.lineno_offset}, in '
+                f"{self.func.func.__name__}:\n{self.src[node.lineno - 1]}\n")
+
+    get_pos_info._tcoaster = True
+    ASTTransformerContext.get_pos_info = get_pos_info
 
 
 def init(arch: str = "cpu", *, quiet: bool = False) -> str:

@@ -54,3 +54,41 @@ def test_workers_are_pinned_one_per_cpu():
 def test_pinning_can_be_switched_off():
     info = run_init("0")
     assert all(cpus == info["allowed"] for cpus in info["threads"].values())
+
+
+def test_kernel_compile_errors_still_name_the_file_line_and_source(tmp_path):
+    """The short source positions (runtime._short_source_positions) keep what a compile
+    error needs: the file, the line and the offending source line."""
+    import importlib.util
+
+    import numpy as np
+
+    from tcoaster import runtime
+
+    runtime.ensure_init()
+    from taichi.lang.ast.ast_transformer_utils import ASTTransformerContext
+
+    assert getattr(ASTTransformerContext.get_pos_info, "_tcoaster", False)
+    source = tmp_path / "broken_kernel.py"
+    source.write_text("import taichi as ti\n\n\n@ti.kernel\n"
+                      "def broken(a: ti.types.ndarray(dtype=ti.f64, ndim=1)):\n"
+                      "    for i in range(a.shape[0]):\n"
+                      "        a[i] = no_such_name_here * 2.0\n")
+    spec = importlib.util.spec_from_file_location("broken_kernel", source)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    with pytest.raises(Exception) as err:
+        module.broken(np.zeros(3))
+    text = str(err.value)
+    assert str(source) in text and "line 7" in text, text
+    assert "a[i] = no_such_name_here * 2.0" in text and "no_such_name_here" in text
+
+
+def test_full_source_positions_on_request():
+    snippet = ("import os; from tcoaster import runtime; runtime.init('cpu');"
+               "from taichi.lang.ast.ast_transformer_utils import ASTTransformerContext as C;"
+               "print(getattr(C.get_pos_info, '_tcoaster', False))")
+    env = dict(os.environ, TCOASTER_TAICHI_POS_INFO="full")
+    out = subprocess.run([sys.executable, "-c", snippet], env=env, capture_output=True,
+                         text=True, check=True, timeout=300)
+    assert out.stdout.strip().splitlines()[-1] == "False"

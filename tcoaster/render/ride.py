@@ -453,11 +453,11 @@ def _frame_cameras(rig: CameraRig, path: TrackPath, timing: RideTiming, n_cars: 
     frame_cams = []
     for f in range(len(timing.t)):
         sf = float(timing.s[f])
-        _, bs, _, _ = car_frames(path, sf, n_cars, car_length, CAR_GAP)
         if rig.mode == "onride":
             cam = cams.onride_camera(path, sf - rig.rider_back, rig.eye_offset, rig.aspect,
                                      rig.far)
-        elif rig.mode == "chase":
+        elif rig.mode == "chase":  # behind the last car's back (the chord method)
+            _, bs, _, _ = car_frames(path, sf, n_cars, car_length, CAR_GAP)
             cam = cams.chase_camera(path, sf, float(bs[-1]), rig.aspect, rig.far)
         elif rig.mode == "free":
             cam = cams.free_camera(*rig.free_pose, aspect=rig.aspect, far=rig.far)
