@@ -209,7 +209,7 @@ def test_ctrl_c_inside_a_long_kernel_stops_within_a_second(tmp_path):
             "rolling=0.01:0.03:500", "--duration", "600", "-o", str(tmp_path / "s.csv")]
     code, err, took = _interrupt_after(argv, 6.0)
     assert code in (130, -signal.SIGINT)
-    assert err.rstrip().endswith("tcoaster: interrupted"), err  # (may follow a progress bar)
+    assert err.strip().splitlines()[-1] == "tcoaster: interrupted", err  # a line of its own
     assert "Traceback" not in err and err.count("tcoaster: interrupted") == 1
     assert took < 2.5
     assert not (tmp_path / "s.csv").exists()  # never a partial output

@@ -69,7 +69,11 @@ def _watch(wake: int, lifeline: int, parent: int) -> None:  # pragma: no cover (
         if ready:
             return
         if attempt == 0:
-            os.write(2, b"tcoaster: interrupted\n")
+            # the command may be inside a progress bar's line (it is in a kernel launch, so
+            # it cannot close the bar as tcoaster.cli.main does): start a line of our own,
+            # over the bar on a terminal, after it in a pipe or a log
+            start = b"\r\x1b[K" if os.isatty(2) else b"\n"
+            os.write(2, start + b"tcoaster: interrupted\n")
             os.kill(parent, signal.SIGINT)  # default action by now: exit status 130
         else:
             os.kill(parent, signal.SIGKILL)  # someone re-installed a Python handler
