@@ -77,23 +77,26 @@ def func_speed_power(a: vec3, b: vec3, c: vec3, t: ti.f64) -> ti.f64:
 
 
 @ti.func
-def func_gl_length_power(a: vec3, b: vec3, c: vec3, ta: ti.f64, tb: ti.f64) -> ti.f64:
-    """:func:`func_gl_length` (same nodes, weights and order) from power-basis coefficients."""
+def func_gl_span(a: vec3, b: vec3, c: vec3, ta: ti.f64, tb: ti.f64, nodes: ti.template(),
+                 weights: ti.template()) -> ti.f64:
+    """Arc length between ``ta`` and ``tb`` by the Gauss–Legendre rule ``nodes`` / ``weights``
+    (on [-1, 1]) from power-basis coefficients (:func:`func_d1_coefficients`)."""
     half = 0.5 * (tb - ta)
     mid = 0.5 * (tb + ta)
     total = 0.0
-    for q in ti.static(range(8)):
-        total += GL_WEIGHTS[q] * func_speed_power(a, b, c, mid + half * GL_NODES[q])
+    for q in ti.static(range(len(nodes))):
+        total += weights[q] * func_speed_power(a, b, c, mid + half * nodes[q])
     return total * half
+
+
+@ti.func
+def func_gl_length_power(a: vec3, b: vec3, c: vec3, ta: ti.f64, tb: ti.f64) -> ti.f64:
+    """:func:`func_gl_length` (same nodes, weights and order) from power-basis coefficients."""
+    return func_gl_span(a, b, c, ta, tb, GL_NODES, GL_WEIGHTS)
 
 
 @ti.func
 def func_gl4_length_power(a: vec3, b: vec3, c: vec3, ta: ti.f64, tb: ti.f64) -> ti.f64:
     """Arc length between ``ta`` and ``tb`` by 4-point Gauss–Legendre, for short spans only
     (error ~ 6e-10 (tb - ta)^9 max |speed^(8)|: < 1e-15 m between samples 5 cm apart)."""
-    half = 0.5 * (tb - ta)
-    mid = 0.5 * (tb + ta)
-    total = 0.0
-    for q in ti.static(range(4)):
-        total += GL4_WEIGHTS[q] * func_speed_power(a, b, c, mid + half * GL4_NODES[q])
-    return total * half
+    return func_gl_span(a, b, c, ta, tb, GL4_NODES, GL4_WEIGHTS)

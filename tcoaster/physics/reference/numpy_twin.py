@@ -187,21 +187,10 @@ class _Model:
             y = self.hermite(i, w, self.track.sc, kp.SC_Y, kp.SC_TY)
             energy += np.where(on, m * (0.5 * v * v + grav * y), 0.0)
             if not diff:
-                ku, kb = self.sc(i, w, kp.SC_KU), self.sc(i, w, kp.SC_KB)
-                uy, by, ty = self.sc(i, w, kp.SC_UY), self.sc(i, w, kp.SC_BY), \
-                    self.sc(i, w, kp.SC_TY)
-                v2 = v * v
+                col = {q: self.sc(i, w, q) for q in _HEARTLINE_COLUMNS}
                 hf = h * self.cfg[kp.CFG_TRACE_G]  # the trace's g: track or heartline
-                gvt = (v2 * (ku + hf * self.sc(i, w, kp.SC_DDUU)) + grav * uy) / grav
-                glt = (a_t * hf * self.sc(i, w, kp.SC_DUB)
-                       + v2 * (kb + hf * self.sc(i, w, kp.SC_DDUB)) + grav * by) / grav
-                glot = (a_t * (1.0 + hf * self.sc(i, w, kp.SC_DUT))
-                        + v2 * hf * self.sc(i, w, kp.SC_DDUT) + grav * ty) / grav
-                gv = (v2 * (ku + h * self.sc(i, w, kp.SC_DDUU)) + grav * uy) / grav
-                gl = (a_t * h * self.sc(i, w, kp.SC_DUB)
-                      + v2 * (kb + h * self.sc(i, w, kp.SC_DDUB)) + grav * by) / grav
-                glo = (a_t * (1.0 + h * self.sc(i, w, kp.SC_DUT))
-                       + v2 * h * self.sc(i, w, kp.SC_DDUT) + grav * ty) / grav
+                gvt, glt, glot = _heartline_g(col, v, a_t, grav, hf)
+                gv, gl, glo = _heartline_g(col, v, a_t, grav, h)
             else:
                 p_track = np.stack([self.hermite(i, w, geo, q, 3 + q) for q in range(3)], -1)
                 p_up = np.stack([self.hermite(i, w, geo, 6 + q, 9 + q) for q in range(3)], -1)
@@ -250,12 +239,8 @@ class _Model:
         ext[..., 0::2], ext[..., 1::2] = -np.inf, np.inf
         neg = np.zeros((nv, ns), dtype=bool)
         first = None
-        f = s.copy()
         v2 = v * v
-        for c in range(self.cmax):
-            on = c < self.ncar
-            bc, _ = self.back(c, s)
-            _, i, w = self.locate(0.5 * (f + bc))
+        for c, on, i, w in self.mass_points(s):
             sc = {q: self.sc(i, w, q) for q in _SEAT_COLUMNS}
             dkb = self.seat_dkb(i, w)
             for j, (left, up) in enumerate(self.seats):
@@ -268,8 +253,19 @@ class _Model:
                 neg[:, j] |= on & (gv < 0.0)
                 if c == 0 and j == 0:
                     first = (gv, gl, glo)
-            f = np.where(on, bc - self.car[c, 1], f)
         return ext, neg, first
+
+    def mass_points(self, s):
+        """For train fronts ``s``: each car's ``(c, on, i, w)`` -- its index, whether the
+        variant has it, and its mass point's sample interval and weight (the kernel's
+        ``func_car_mass_points``)."""
+        f = s.copy()
+        for c in range(self.cmax):
+            on = c < self.ncar
+            bc, _ = self.back(c, s)
+            _, i, w = self.locate(0.5 * (f + bc))
+            yield c, on, i, w
+            f = np.where(on, bc - self.car[c, 1], f)
 
     def seat_dkb(self, i, w):
         """``kb'`` interpolated at interval ``i``, weight ``w`` (the seats' own table)."""
@@ -285,25 +281,16 @@ class _Model:
         ns = len(self.seats)
         out = np.full((s.shape[0], 4 + self.cmax * 3 * (1 + ns)), np.nan)
         out[:, 1:4] = np.stack(g0, -1)
-        f = s.copy()
         v2 = v * v
-        for c in range(self.cmax):
-            on = c < self.ncar
-            bc, _ = self.back(c, s)
-            _, i, w = self.locate(0.5 * (f + bc))
+        for c, on, i, w in self.mass_points(s):
             sc = {q: self.sc(i, w, q) for q in range(kp.NSC)}
             base = 4 + c * 3 * (1 + ns)
-            cols = [(v2 * (sc[kp.SC_KU] + h * sc[kp.SC_DDUU]) + grav * sc[kp.SC_UY]) / grav,
-                    (a_t * h * sc[kp.SC_DUB] + v2 * (sc[kp.SC_KB] + h * sc[kp.SC_DDUB])
-                     + grav * sc[kp.SC_BY]) / grav,
-                    (a_t * (1.0 + h * sc[kp.SC_DUT]) + v2 * h * sc[kp.SC_DDUT]
-                     + grav * sc[kp.SC_TY]) / grav]
+            cols = list(_heartline_g(sc, v, a_t, grav, h))
             if ns:
                 dkb = self.seat_dkb(i, w)
                 for left, up in self.seats:
                     cols += list(_seat_g(sc, dkb, v2, a_t, grav, left, up))
             out[:, base:base + len(cols)] = np.where(on[:, None], np.stack(cols, -1), np.nan)
-            f = np.where(on, bc - self.car[c, 1], f)
         return out
 
     def _lerp_vec(self, i, w, f):
@@ -315,6 +302,22 @@ class _Model:
 
 
 #: The interpolated per-sample scalars a seat's g needs (:func:`_seat_g`).
+_HEARTLINE_COLUMNS = (kp.SC_KU, kp.SC_KB, kp.SC_UY, kp.SC_BY, kp.SC_TY, kp.SC_DDUU,
+                      kp.SC_DUB, kp.SC_DDUB, kp.SC_DUT, kp.SC_DDUT)
+
+
+def _heartline_g(sc, v, a_t, grav, h):
+    """``(g_vert, g_lat, g_long)`` ``h`` m above the track from the interpolated scalars ``sc``
+    (column -> values): ``kernels.train.func_heartline_g``'s formula,
+    ``f = a_t t + v^2 (kappa + h u'') + a_t h u' - g_vec`` on (u, b, t), over ``grav``."""
+    v2 = v * v
+    return ((v2 * (sc[kp.SC_KU] + h * sc[kp.SC_DDUU]) + grav * sc[kp.SC_UY]) / grav,
+            (a_t * h * sc[kp.SC_DUB] + v2 * (sc[kp.SC_KB] + h * sc[kp.SC_DDUB])
+             + grav * sc[kp.SC_BY]) / grav,
+            (a_t * (1.0 + h * sc[kp.SC_DUT]) + v2 * h * sc[kp.SC_DDUT]
+             + grav * sc[kp.SC_TY]) / grav)
+
+
 _SEAT_COLUMNS = (kp.SC_KU, kp.SC_KB, kp.SC_DUB, kp.SC_DDUU, kp.SC_DDUB, kp.SC_DDUT, kp.SC_UY,
                  kp.SC_BY, kp.SC_TY)
 
