@@ -447,7 +447,7 @@ class Track:
 
 
 def _dist(a: Vec3, b: Vec3) -> float:
-    return math.sqrt(sum((x - y) ** 2 for x, y in zip(a, b)))
+    return math.dist(a, b)  # C, and exact to an ulp: tracks are checked per candidate
 
 
 def _fmt(v: Sequence[float]) -> str:
