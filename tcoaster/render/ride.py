@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import OptionError, TcoasterError
+from ..physics.simulation import RANGES
 from . import cameras as cams
 from .scene import CAR_GAP, RideScene, TrackPath, car_frames
 
@@ -124,7 +125,20 @@ MAX_FPS = 1000.0
 #: Most frames one video may hold (9.3 hours at 30 fps).
 MAX_FRAMES = 1_000_000
 #: The simulator's longest run (s; ``SimParams.duration``'s upper bound).
-MAX_RIDE_S = 1e7
+MAX_RIDE_S = RANGES["duration"][1]
+
+
+def _window(start: float, end, duration, frames, fps: float) -> tuple[str, float, int]:
+    """The option that sets a video's length, the ride time (s) where its frames end, and
+    their count (0: the rest of the ride, known only after the simulation; the end is then
+    ``start``)."""
+    if frames is not None:
+        return "frames", start + frames / fps, int(frames)
+    if duration is not None:
+        return "duration", start + duration, max(1, int(round(duration * fps)))
+    if end is not None:
+        return "end", float(end), max(1, int(round((end - start) * fps)))
+    return "start", start, 0
 
 
 def _check_number(value, name: str, *, positive=False, integer=False):
@@ -330,16 +344,11 @@ def _check_ride_options(out, *, camera: str, camera_path, size, fps: float,
             raise OptionError(f"--end: expected a time after --start ({start:g} s), found "
                               f"{float(end):g}")
         end = float(end)
-    # the ride is simulated up to the last frame, within the simulator's longest run
-    last = start + (duration if duration is not None else
-                    frames / fps if frames is not None else 0.0) if end is None else end
+    # the ride is simulated up to the window's end, within the simulator's longest run
+    name, last, count = _window(start, end, duration, frames, fps)
     if last + 1.0 > MAX_RIDE_S:
-        name = "end" if end is not None else "duration" if duration is not None else \
-            "frames" if frames is not None else "start"
         raise OptionError(f"--{name}: expected a video ending before ride time "
                           f"{MAX_RIDE_S - 1.0:g} s, found one ending at {last:g} s")
-    count = frames if frames is not None else round(duration * fps) if duration is not None \
-        else round((end - start) * fps) if end is not None else 0
     if count > MAX_FRAMES:
         raise OptionError(f"--{'frames' if frames is not None else 'fps'}: expected at most "
                           f"{MAX_FRAMES} frames in the video, found {count}")
@@ -387,17 +396,13 @@ def _time_ride(table, path: TrackPath, style, physics: RidePhysics,
     phys = {k: float(v) for k, v in (("rolling", physics.rolling), ("drag", physics.drag),
                                      ("initial_speed", physics.initial_speed)) if v is not None}
     start, end = opts.start, opts.end
-    sim_duration = 600.0
+    _, last, n_frames = _window(start, end, duration, frames, fps)
     if times is not None:
         sim_duration = float(np.max(times)) + 1.0 if len(times) else 1.0
-    elif frames is not None:
-        sim_duration = start + frames / fps + 1.0
-    elif duration is not None:
-        sim_duration = start + duration + 1.0
-    elif end is not None:
-        sim_duration = end + 1.0
-    else:
-        sim_duration = max(sim_duration, start + 1.0)
+    elif n_frames:
+        sim_duration = last + 1.0
+    else:  # the rest of the ride
+        sim_duration = max(600.0, start + 1.0)
     rows, summary = simulate_ride(table, train, SimParams(duration=sim_duration, **phys))
     if times is not None:
         return ride_timing(rows, summary, np.asarray(times, dtype=np.float64), path.length,
@@ -406,13 +411,7 @@ def _time_ride(table, path: TrackPath, style, physics: RidePhysics,
     if start > 0.0 and start > ride_time and summary["end_state"] != "timeout":
         raise OptionError(f"--start: {start:g} s is past the ride's end ({summary['end_state']}"
                           f" at {ride_time:g} s)")
-    if frames is not None:
-        n_frames = int(frames)
-    elif duration is not None:
-        n_frames = max(1, int(round(duration * fps)))
-    elif end is not None:
-        n_frames = max(1, int(round((end - start) * fps)))
-    else:
+    if not n_frames:
         n_frames = int(math.floor((ride_time - start) * fps + 1e-9)) + 1
     return ride_timing(rows, summary, start + np.arange(n_frames) / fps, path.length,
                        path.closed)
