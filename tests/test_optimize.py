@@ -121,8 +121,8 @@ def test_autobank_cli_on_default(tmp_path, capsys):
     assert cli(["autobank", linear, "-o", out, "--json"]) == 0
     summary = json.loads(capsys.readouterr().out)
     assert summary["before_max_abs_g_lat"] > 1.0
-    # the acceptance: below 0.3 g at the heartline, the ride still completing (0.23 g,
-    # converged in 5 rounds; plain least squares, power 2, left 0.32 g: docs/optimize.md)
+    # the acceptance: below 0.3 g at the heartline, the ride still completing (0.26 g,
+    # converged in 9 rounds; plain least squares, power 2, left 0.35 g: docs/optimize.md)
     assert summary["after_max_abs_g_lat"] < 0.3
     assert summary["after"]["max_abs_g_lat"] < 0.3  # the whole ride's summary too
     assert summary["after"]["end_state"] == "completed" and summary["converged"]

@@ -19,8 +19,12 @@ NoLimits 2's "autobank", as simulate -> roll -> simulate (``docs/optimize.md``):
    ``default``; 0.23 g with the 4th power. Samples near a curvature step
    (:func:`near_curvature_steps`), where no roll can zero the lateral, keep least-squares
    weights.
-3. Repeat until no key roll moves by more than ``tolerance_deg`` and the key points' speeds
-   by more than ``speed_tolerance``, or ``max_iterations`` rounds.
+3. Keep the round's rolls if they lower the max |lateral| over the range, else go back to
+   the best rolls so far and halve the trust radius (the largest key-roll change the next
+   round may make: the 4th-power objective and the max it serves disagree on flat stretches,
+   where the rolls could otherwise wander from round to round). Repeat until a round moves
+   no key roll by more than ``tolerance_deg`` and the key points' speeds by no more than
+   ``speed_tolerance``, or ``max_iterations`` rounds.
 
 The result is written with ``rollInterpolation smooth`` (continuous roll rate). Where the
 curvature itself jumps (the ends of a circular arc) no roll can zero the lateral; the least
@@ -314,25 +318,34 @@ def autobank(track: Track, train: Train | None = None, params: SimParams | None 
     current, ride_, converged, iterations = track, first, False, 0
     best = (max_lateral(first, around), track, first)  # never return worse than the input
     prev_speed = None
+    radius = np.inf  # the trust radius (deg): the largest key-roll change a round may make
     for iterations in range(1, max_iterations + 1):
         v, a_t = speed_profile(ride_, train)
         weight = (np.isin(seg_of, list(around)) & (v > 0.5)).astype(np.float64)
         if not weight.any():
             raise OptionError("autobank: the train never passes the range moving forwards")
         before_rolls = key_rolls(current)
-        current = _solve_rolls(current, keys, v, a_t, weight, params, power=float(power),
-                               emphasis=away)
-        ride_ = ride(current, train, params)
-        lateral = max_lateral(ride_, around)
+        solved = _solve_rolls(current, keys, v, a_t, weight, params, power=float(power),
+                              emphasis=away)
+        delta = key_rolls(solved) - before_rolls
+        moved = float(np.abs(delta).max())
+        if moved > radius:  # the solve's step, shortened to the trust radius
+            solved = with_key_rolls(current, before_rolls + delta * (radius / moved))
+            moved = radius
+        candidate = ride(solved, train, params)
+        lateral = max_lateral(candidate, around)
         if lateral < best[0]:
-            best = (lateral, current, ride_)
-        moved = float(np.abs(key_rolls(current) - before_rolls).max())
+            best = (lateral, solved, candidate)
+            current, ride_ = solved, candidate
+        else:  # no better: keep the best iterate, try half the step from it next round
+            current, ride_ = best[1], best[2]
+            radius = 0.5 * moved
         speed = v[np.clip(np.rint(ride_.table.seg_start[0, keys] / float(ride_.table.ds[0]))
                           .astype(int), 0, len(v) - 1)]
         settled = prev_speed is not None and float(np.abs(speed - prev_speed).max()) \
             <= speed_tolerance
         prev_speed = speed
-        if moved <= tolerance_deg and (settled or iterations == 1 and moved <= tolerance_deg):
+        if moved <= tolerance_deg and (settled or iterations == 1):
             converged = True
             break
     _, current, ride_ = best  # the iterate with the least max |lateral| (the input at worst)
