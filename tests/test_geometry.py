@@ -245,22 +245,57 @@ def test_arc_segments_helper_builds_g1_circle():
     assert tab.length[0] == pytest.approx(5.0 * math.pi, rel=2e-5)  # 60-degree Bézier arcs
 
 
-def _scipy_roll_rates(track, seg_len, roll_rad):
-    """Roll rates at the key points from scipy's PCHIP (periodic knots for closed tracks)."""
+def _reference_roll_rates(track, seg_len, roll_rad):
+    """Roll rates at the key points, one knot at a time: the three-point slope limited by
+    Hyman's filter inside (periodic knots for closed tracks), scipy's PCHIP end rule at open
+    ends."""
     from scipy.interpolate import PchipInterpolator
 
-    knots = np.concatenate([[0.0], np.cumsum(seg_len)])
-    values = np.concatenate([[0.0], np.cumsum(roll_rad)])
-    pad = 0
-    if track.closed:
-        pad = min(2, len(seg_len) - 1)
-        lap, total = knots[-1], values[-1]
-        knots = np.concatenate([knots[-1 - pad:-1] - lap, knots, knots[1:1 + pad] + lap])
-        values = np.concatenate([values[-1 - pad:-1] - total, values, values[1:1 + pad] + total])
-    return PchipInterpolator(knots, values).derivative()(knots)[pad:len(knots) - pad]
+    knots = [0.0] + list(np.cumsum(seg_len))
+    values = [0.0] + list(np.cumsum(roll_rad))
+    n = len(knots) - 1
+    ends = PchipInterpolator(knots, values).derivative()([knots[0], knots[-1]])
+    rates = []
+    for j in range(n + 1):
+        if not track.closed and j in (0, n):
+            rates.append(float(ends[0 if j == 0 else 1]))
+            continue
+        jl, jr = (j - 1) % n, (j + 1) % n if j < n else 1
+        xl, yl = knots[jl] - (knots[n] if jl >= j else 0.0), \
+            values[jl] - (values[n] if jl >= j else 0.0)
+        xr, yr = knots[jr] + (knots[n] if jr <= j else 0.0), \
+            values[jr] + (values[n] if jr <= j else 0.0)
+        h_l, h_r = knots[j] - xl, xr - knots[j]
+        m_l, m_r = (values[j] - yl) / h_l, (yr - values[j]) / h_r
+        if m_l == 0.0 or m_r == 0.0 or (m_l > 0.0) != (m_r > 0.0):
+            rates.append(0.0)
+            continue
+        d = (h_r * m_l + h_l * m_r) / (h_l + h_r)
+        limit = 3.0 * min(abs(m_l), abs(m_r))
+        rates.append(max(-limit, min(limit, d)))
+    return np.array(rates)
 
 
-def test_vectorized_roll_profile_matches_scipy_pchip():
+def test_smooth_roll_slopes_are_exact_on_a_parabola():
+    """Key rolls sampled from a quadratic in arc length: the interpolated roll rate at every
+    inner key point is the parabola's own (second-order slopes; PCHIP's harmonic mean is off
+    by about (phi'' h)^2 / (4 phi') there), and the rule never overshoots."""
+    from tcoaster.geometry.table import roll_profile
+
+    lengths = np.array([3.0, 5.0, 4.0, 6.0, 2.5])
+    knots = np.concatenate([[0.0], np.cumsum(lengths)])
+    phi = 0.02 + 0.004 * knots + 0.0015 * knots ** 2  # rad, increasing: no limiter, no extremum
+    roll = np.diff(phi)
+    segs = [Segment((x, 0, 0), (x + L / 3, 0, 0), (x + 2 * L / 3, 0, 0), (x + L, 0, 0),
+                    roll_deg=0.0) for x, L in zip(knots[:-1], lengths)]
+    track = Track("parabola", tuple(segs), roll_interpolation="smooth")
+    got = roll_profile([track], np.array([0, len(lengths)]), lengths, roll)["roll_slope"]
+    exact = 0.004 + 0.003 * knots
+    np.testing.assert_allclose(got[1:, 0], exact[1:-1], rtol=0, atol=1e-14)
+    np.testing.assert_allclose(got[:-1, 1], exact[1:-1], rtol=0, atol=1e-14)
+
+
+def test_vectorized_roll_profile_matches_the_per_knot_rule():
     from tcoaster.geometry.reference import arc_table
     from tcoaster.geometry.table import roll_profile, segment_arrays
 
@@ -280,7 +315,7 @@ def test_vectorized_roll_profile_matches_scipy_pchip():
         smooth = tr.roll_interpolation == "smooth" and b - a >= 2
         assert (got["roll_smooth"][a:b] == int(smooth)).all()
         if smooth:
-            rate = _scipy_roll_rates(tr, seg_len[a:b], seg["roll_rad"][a:b])
+            rate = _reference_roll_rates(tr, seg_len[a:b], seg["roll_rad"][a:b])
             np.testing.assert_allclose(got["roll_slope"][a:b, 0], rate[:-1], rtol=0, atol=1e-12)
             np.testing.assert_allclose(got["roll_slope"][a:b, 1], rate[1:], rtol=0, atol=1e-12)
         else:

@@ -35,8 +35,8 @@ default train's heartline lateral g stays within :data:`MAX_LATERAL_G` (``main``
 the banked turns ease their bank over 30 % of their turning each way, the rolls turn about
 the heartline (a roll about the centreline swings the riders sideways by ``1.1 m * v^2 *
 d(roll rate)/ds``: 1.3 g on the 40 m zero-G roll of ``bluefire``), with key points every
-:data:`ROLL_KNOT_M` m (PCHIP's roll acceleration jumps at each key point, more the wider and
-the more uneven their spacing), and the heartline rolls carry the crest above.
+:data:`ROLL_KNOT_M` m (the smooth roll's acceleration jumps at each key point, more the
+wider and the more uneven their spacing), and the heartline rolls carry the crest above.
 """
 from __future__ import annotations
 
@@ -73,14 +73,15 @@ def uniform_breaks(s: np.ndarray, knot_m: float) -> tuple[int, ...]:
     of arc length: knots of :func:`~tcoaster.track.elements.fit.fit` (``Curve.breaks``), so a
     roll's key points are evenly spaced.
 
-    With smooth roll the track interpolates the roll through its key points by PCHIP, whose
-    slopes are (weighted) harmonic means of the neighbouring secants: its roll acceleration
-    jumps at every key point by about ``6 e / h`` (``e`` the slope error, ``~h^2`` on even
-    spacing, larger where neighbouring spacings differ by 2x as the fit's bisection leaves
-    them). At the heartline each jump is a lateral ``h_l v^2 d(roll acceleration)``. On the
-    40 m heartline roll of ``bluefire`` the largest deviation of the interpolant's roll
-    acceleration from the design's, times ``1.1 m * (20 m/s)^2 / g``, is 0.9 g with the fit's
-    own key points (0.3-1.3 m apart) and 0.17 g with even ones every 0.5 m.
+    With smooth roll the track interpolates the roll through its key points by a monotone
+    cubic, C1 only: its roll acceleration jumps at every key point by about ``6 e / h``
+    (``e`` the key slope's error, larger where neighbouring spacings differ by 2x as the fit's
+    bisection leaves them). At the heartline each jump is a lateral
+    ``h_l v^2 d(roll acceleration)``. On the 40 m heartline roll of ``bluefire`` the largest
+    deviation of the interpolant's roll acceleration from the design's, times
+    ``1.1 m * (20 m/s)^2 / g``, was 0.9 g with the fit's own key points (0.3-1.3 m apart) and
+    0.17 g with even ones every 0.5 m (measured with PCHIP's harmonic-mean slopes, which the
+    track format used until 2026-12-18; the three-point slopes now used err less).
     """
     n = max(1, int(math.ceil(float(s[-1] - s[0]) / knot_m - 1e-9)))
     want = s[0] + (s[-1] - s[0]) * np.arange(1, n) / n

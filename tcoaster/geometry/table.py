@@ -231,15 +231,19 @@ def _exclusive_prefix(values: np.ndarray, layout) -> tuple[np.ndarray, np.ndarra
     return before, total
 
 
-def _pchip_inner(h_l, m_l, h_r, m_r):
-    """PCHIP slope at a knot between intervals of widths ``h_l``, ``h_r`` and secants ``m_l``,
-    ``m_r`` (Fritsch–Butland weighted harmonic mean; 0 at a local extremum or a flat side)."""
-    w1 = 2.0 * h_r + h_l
-    w2 = h_r + 2.0 * h_l
-    with np.errstate(divide="ignore", invalid="ignore"):
-        mean = (w1 / m_l + w2 / m_r) / (w1 + w2)
+def _key_slope(h_l, m_l, h_r, m_r):
+    """Slope at a knot between intervals of widths ``h_l``, ``h_r`` and secants ``m_l``,
+    ``m_r``: the three-point (parabolic) estimate ``(h_r m_l + h_l m_r) / (h_l + h_r)``,
+    limited to ``3 min(|m_l|, |m_r|)`` and 0 at a local extremum or a flat side (Hyman's
+    monotonicity filter: every interval then meets the Fritsch–Carlson condition, so the cubic
+    is monotone between key values and never overshoots them). Second-order accurate where
+    the limiter does not act (exact on a parabola), where the Fritsch–Butland harmonic mean
+    is first-order only."""
+    with np.errstate(invalid="ignore"):
+        d = (h_r * m_l + h_l * m_r) / (h_l + h_r)
+        limit = 3.0 * np.minimum(np.abs(m_l), np.abs(m_r))
         flat = (np.sign(m_l) != np.sign(m_r)) | (m_l == 0.0) | (m_r == 0.0)
-        return np.where(flat, 0.0, 1.0 / mean)
+        return np.where(flat, 0.0, np.clip(d, -limit, limit))
 
 
 def _pchip_end(h0, h1, m0, m1):
@@ -255,12 +259,12 @@ def roll_profile(tracks: Sequence[Track], offset: np.ndarray, seg_len: np.ndarra
 
     The absolute roll at key point ``j`` of a track is the sum of the rolls of its first ``j``
     segments. ``linear`` tracks interpolate it linearly in arc length within each segment;
-    ``smooth`` tracks by the monotone piecewise cubic Hermite interpolant (PCHIP, as
-    :class:`scipy.interpolate.PchipInterpolator`: Fritsch–Butland slopes inside, the
-    shape-preserving three-point formula at open ends) through those key values over arc
-    length, whose slope is continuous at every key point; a closed track's knots are extended
-    periodically (the roll repeats with the lap's total roll added), so the roll rate is also
-    continuous where the circuit closes. A smooth track with one segment, or with a segment
+    ``smooth`` tracks by a monotone piecewise cubic Hermite interpolant (three-point slopes
+    limited by Hyman's filter inside, :func:`_key_slope`; the shape-preserving three-point
+    formula of :class:`scipy.interpolate.PchipInterpolator` at open ends) through those key
+    values over arc length, whose slope is continuous at every key point; a closed track's
+    knots are extended periodically (the roll repeats with the lap's total roll added), so the
+    roll rate is also continuous where the circuit closes. A smooth track with one segment, or with a segment
     of (nearly) zero length, is interpolated linearly. Vectorized over all tracks at once.
 
     Returns ``roll_before[Gt]`` (rad, the absolute roll at each segment's start),
@@ -304,7 +308,7 @@ def roll_profile(tracks: Sequence[Track], offset: np.ndarray, seg_len: np.ndarra
         m_l[c, 0] = (values[c, 0] - (values[c, nc - 1] - total)) / h_l[c, 0]
         h_r[c, nc] = (knots[c, 1] + lap) - knots[c, nc]
         m_r[c, nc] = ((values[c, 1] + total) - values[c, nc]) / h_r[c, nc]
-    rate = _pchip_inner(h_l, m_l, h_r, m_r)
+    rate = _key_slope(h_l, m_l, h_r, m_r)
     o, no = rows[~closed], n[~closed]
     if len(o):
         rate[o, 0] = _pchip_end(h[o, 0], h[o, 1], m[o, 0], m[o, 1])

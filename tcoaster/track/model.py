@@ -295,9 +295,9 @@ class Track:
     roll_interpolation : {"linear", "smooth"}
         How the absolute roll runs between key points: ``linear`` in arc length within each
         segment (the thesis; the roll rate jumps at key points), or ``smooth``: a monotone
-        piecewise cubic (PCHIP, Fritsch-Carlson) through the absolute roll at the key points,
-        so the roll rate is continuous and the roll never overshoots its neighbouring key
-        values (``docs/track-format.md``).
+        piecewise cubic (three-point slopes, Hyman-limited) through the absolute roll at the
+        key points, so the roll rate is continuous and the roll never overshoots its
+        neighbouring key values (``docs/track-format.md``).
     """
 
     name: str

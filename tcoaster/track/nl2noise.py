@@ -51,8 +51,8 @@ DIFF_ORDER = 6
 #: like 0.1 m rows (measured, docs/interchange.md).
 SMOOTHING_M = 1.0
 #: The same for the roll (m): a rider at the heartline feels the roll's second derivative, and
-#: the track interpolates the key values by PCHIP, whose roll acceleration zig-zags by about
-#: ``1.5 h roll''^2 / roll'`` over key points ``h`` apart (docs/interchange.md).
+#: the track interpolates the key values by a monotone cubic, whose roll acceleration still
+#: steps a little from key to key (docs/interchange.md, "Heartline lateral").
 ROLL_SMOOTHING_M = 3.0
 #: Order of the differences the smoothing penalties act on (3: the jerk of the curve).
 PENALTY_ORDER = 3
