@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from conftest import cli
-from tcoaster import Segment, Track, read_track
+from tcoaster import Segment, Track, build_table, read_track, simulate
 from tcoaster.errors import OptionError
 from tcoaster.optimize import autobank
 from tcoaster.optimize.autobank import free_keys, key_rolls, max_lateral, ride
@@ -206,6 +206,11 @@ def test_load_spec_reads_the_schema(tmp_path):
     (("initial_speed = 20.0", "initial_speed = 'fast'"), "[simulate]: key 'initial_speed'"),
     (("axis = \"y\"", "axis = \"w\""), "[[free]] #1: key 'axis'"),
     (("segments = [1, 2]", "segments = [1, 9]"), "[[goal]] #1: key 'segments'"),
+    (("initial_speed = 20.0", "seat = [0.5, 1.0]"), "[simulate]: key 'seat': expected a list"),
+    (("initial_speed = 20.0", "g_filter = 60.0"),
+     "[simulate]: g_filter: expected a cutoff below the trace's Nyquist frequency 50 Hz"),
+    (("quantity = \"min_g_vert\"\nsegments = [1, 2]", "quantity = \"seat_min_g_vert\""),
+     "[[goal]] #1: key 'quantity': 'seat_min_g_vert' needs seats"),
 ])
 def test_bad_specs_name_file_table_and_key(tmp_path, capsys, edit, needle):
     path = _spec(tmp_path, SPEC.replace(*edit))
@@ -214,6 +219,60 @@ def test_bad_specs_name_file_table_and_key(tmp_path, capsys, edit, needle):
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and str(path) in err and needle in err, err
     assert not out.exists()
+
+
+SEAT_FILTER_SPEC = """
+track = "classic"
+population = 4
+generations = 1
+[simulate]
+{simulate}
+[[free]]
+op = "roll"
+index = 41
+range = [-5.0, 5.0]
+[[goal]]
+quantity = "seat_max_abs_g_lat"
+max = 1.0
+[[goal]]
+quantity = "min_g_vert"
+min = -1.5
+[[goal]]
+quantity = "min_g_vert"
+segments = [0, 92]
+min = -1.5
+"""
+
+
+def test_seat_and_g_filter_goals_read_what_simulate_reports(tmp_path):
+    """[simulate] seat and g_filter (``--seat``, ``--g-filter``): the seat_* quantities are the
+    summary's ``seats_worst``, the whole-ride g the filtered summary's, and a per-segment goal
+    over the whole track filters the trace's rider g the same way (within 0.03 g of the
+    summary). On ``classic`` the filter matters: its curvature steps give -1.06 g unfiltered,
+    -0.66 g at 2 Hz."""
+    from tcoaster.optimize import load_spec
+    from tcoaster.optimize.search import goal_values
+
+    values = {}
+    for name, sim in (("raw", "seat = [[0.5, 1.0], [-0.5, 1.0]]"),
+                      ("filtered", "seat = [[0.5, 1.0], [-0.5, 1.0]]\ng_filter = 2.0")):
+        path = tmp_path / f"{name}.toml"
+        path.write_text(SEAT_FILTER_SPEC.format(simulate=sim))
+        spec = load_spec(path)
+        assert spec.params.seats == ((0.5, 1.0), (-0.5, 1.0))
+        assert spec.params.g_filter_hz == (2.0 if name == "filtered" else None)
+        table = build_table([spec.track], ds=spec.params.ds)
+        results = simulate(table, spec.train, spec.params, trace=True)
+        summary = results.summary(0)
+        got = goal_values(spec, table, results, 0, 0)
+        assert got[0] == summary["seats_worst"]["max_abs_g_lat"]
+        assert got[1] == summary["min_g_vert"]
+        # the summary filters its g record (20 Hz at 2 Hz: --g-filter's 10 rows a cutoff
+        # period), the goal the 100 Hz trace rows: the rows' sampling differs, not the filter
+        assert got[2] == pytest.approx(summary["min_g_vert"], abs=0.03)
+        values[name] = got
+    assert values["raw"][1] < -1.0 and values["filtered"][1] > -0.7
+    assert values["filtered"][2] > -0.7
 
 
 def _small_spec(tmp_path, population=8, generations=2, extra=""):

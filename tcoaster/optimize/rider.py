@@ -67,7 +67,11 @@ def car_midpoints(train: Train) -> np.ndarray:
 def rider_g(table, k: int, rows: np.ndarray, train: Train, params: SimParams,
             terms: dict[str, np.ndarray] | None = None) -> RiderG:
     """Heartline g of every car of ``train`` at every trace row ``rows[n, 14]`` of track ``k``
-    (``params.heartline`` m above the track, ``params.gravity``)."""
+    (``params.heartline`` m above the track, ``params.gravity``). With ``params.g_filter_hz``
+    each car's series is low-passed as the simulator's summary is
+    (:func:`tcoaster.physics.gfilter.lowpass`, the rows taken as ``params.trace_every``
+    apart; a car's values while its midpoint is off an open track are of the nearest end's
+    sample, then masked)."""
     terms = terms if terms is not None else frame_terms(table, k)
     n = int(table.n_samples[k])
     ds, length, closed = float(table.ds[k]), float(table.length[k]), bool(table.closed[k])
@@ -83,6 +87,13 @@ def rider_g(table, k: int, rows: np.ndarray, train: Train, params: SimParams,
     lat = (at * h * c["dub"] + v2 * (c["kb"] + h * c["ddub"]) + g * c["by"]) / g
     lon = (at * (1.0 + h * c["dut"]) + v2 * h * c["ddut"] + g * c["ty"]) / g
     seg = np.where(on, table.segment[k, idx], -1)
+
+    if params.g_filter_hz is not None and len(rows) > 1:  # the g the summary reports: filtered
+        from ..physics.gfilter import lowpass
+
+        rate = 1.0 / params.trace_every
+        vert, lat, lon = (lowpass(a, rate, float(params.g_filter_hz), axis=0)
+                          for a in (vert, lat, lon))
 
     def off(a):
         return np.where(on, a, np.nan)

@@ -10,7 +10,8 @@ Schema::
     sigma = 0.3                  # optional: first step, as a fraction of each range
     end_state = "completed"      # optional: the end state every candidate's ride must have
     [simulate]                   # `tcoaster simulate` options by long name, '-' as '_'
-    initial_speed = 20.0
+    initial_speed = 20.0         # (g_filter = HZ filters every g the goals read; seat =
+                                 # [[left, up], ...] adds the seat_* quantities)
     [[free]]                     # one free variable each
     op = "move-key"              # "move-key", "move-aux", "roll" or "element"
     index = 2                    # key point (move-key, move-aux), segment (roll) or the
@@ -20,7 +21,8 @@ Schema::
     axis = "y"                   # x, y or z (not for roll)
     range = [-4.0, 4.0]          # offset from the start value: m, or degrees for roll
     [[goal]]
-    quantity = "min_g_vert"      # a summary key of `simulate --json`
+    quantity = "min_g_vert"      # a summary key of `simulate --json`, or seat_max_g_vert,
+                                 # seat_min_g_vert, seat_max_abs_g_lat, seat_max_abs_g_long
     segments = [1, 3]            # optional, inclusive: only while a car is on these segments
     target = 0.0                 # or max = ... and/or min = ... (bounds); weight = 1.0
 
@@ -53,7 +55,14 @@ PARAM_KEYS = {"rolling": float, "drag": float, "gravity": float, "initial_speed"
               "initial_position": float, "boost_scale": float, "brake_scale": float,
               "lift_scale": float, "heartline": float, "dt": float, "duration": float,
               "integrator": str, "friction_model": str, "g_method": str,
-              "station_wait": float, "trace_every": float, "ds": float}
+              "station_wait": float, "trace_every": float, "ds": float, "g_filter": float,
+              "seat": list}
+#: [simulate] keys whose SimParams field is named otherwise (``--g-filter HZ``, ``--seat``).
+PARAM_FIELDS = {"g_filter": "g_filter_hz", "seat": "seats"}
+#: Whole-ride goal quantities over every seat of every car (``simulate --json``'s
+#: ``seats_worst``, prefixed ``seat_``); they need ``seat`` in [simulate].
+SEAT_QUANTITIES = ("seat_max_g_vert", "seat_min_g_vert", "seat_max_abs_g_lat",
+                   "seat_max_abs_g_long")
 TRAIN_DEFAULTS = {"cars": 5, "car_mass": 600.0, "car_length": 2.0, "gap": 0.3,
                   "wheel_sets": 1.0}
 #: Largest population (one batch of tracks is chunked to bounded memory anyway).
@@ -190,10 +199,17 @@ def _simulate(path, table: Any) -> tuple[Train, SimParams, dict]:
         if kind is str:
             if not isinstance(value, str):
                 _fail(path, where, key, f"expected a string, found {value!r}")
+        elif kind is list:  # seat: [[left, up], ...] (m), as --seat LEFT,UP given repeatedly
+            if not isinstance(value, list) or not value or not all(
+                    isinstance(p, list) and len(p) == 2 for p in value):
+                _fail(path, where, key, f"expected a list of [left, up] pairs (m), found "
+                                        f"{value!r}")
+            value = tuple((float(_number(path, where, key, a)),
+                           float(_number(path, where, key, b))) for a, b in value)
         else:
             value = _number(path, where, key, value, integer=kind is int)
             value = kind(value)
-        (train_opts if key in TRAIN_KEYS else param_opts)[key] = value
+        (train_opts if key in TRAIN_KEYS else param_opts)[PARAM_FIELDS.get(key, key)] = value
     try:
         if not 1 <= train_opts["cars"] <= 16:
             raise OptionError(f"expected 1..16 cars, found {train_opts['cars']}")
@@ -201,6 +217,11 @@ def _simulate(path, table: Any) -> tuple[Train, SimParams, dict]:
                               train_opts["car_length"], train_opts["gap"],
                               train_opts["wheel_sets"])
         params = SimParams(**param_opts)
+        if params.g_filter_hz is not None and params.g_filter_hz >= 0.5 / params.trace_every:
+            # the per-segment goals filter the trace's rows (tcoaster.optimize.rider)
+            raise OptionError(f"g_filter: expected a cutoff below the trace's Nyquist "
+                              f"frequency {0.5 / params.trace_every:g} Hz (trace_every "
+                              f"{params.trace_every:g} s), found {params.g_filter_hz:g}")
     except (OptionError, TypeError, ValueError) as err:
         raise OptionError(f"{path}: {where}: {err}") from None
     return train, params, {**train_opts, **param_opts}
@@ -293,16 +314,19 @@ def _free(path, i: int, entry: Any, track: Track, recipe: dict | None = None) ->
     return FreeVar(op, int(index), side, axis, low, high)
 
 
-def _goal(path, i: int, entry: Any, track: Track) -> Goal:
+def _goal(path, i: int, entry: Any, track: Track, params: SimParams) -> Goal:
     where = f"[[goal]] #{i + 1}"
     if not isinstance(entry, Mapping):
         _fail(path, where, "goal", "expected a table")
     _unknown(path, where, entry, ("quantity", "segments", "target", "min", "max", "weight"))
     quantity = entry.get("quantity")
-    names = SUMMARY_KEYS[1:]
+    names = SUMMARY_KEYS[1:] + SEAT_QUANTITIES
     if quantity not in names:
         _fail(path, where, "quantity", f"expected a summary key ({', '.join(names)}), "
                                        f"found {quantity!r}")
+    if quantity in SEAT_QUANTITIES and not params.seats:
+        _fail(path, where, "quantity", f"{quantity!r} needs seats: give [simulate] seat = "
+                                       f"[[left, up], ...]")
     segments = entry.get("segments")
     if segments is not None:
         if not isinstance(segments, list) or len(segments) != 2:
@@ -364,7 +388,7 @@ def load_spec(path: str | Path) -> OptimizeSpec:
         if not isinstance(raw[key], list) or not raw[key]:
             _fail(path, top, key, f"expected at least one {kind} table")
     free = tuple(_free(path, i, e, track, recipe) for i, e in enumerate(raw["free"]))
-    goals = tuple(_goal(path, i, e, track) for i, e in enumerate(raw["goal"]))
+    goals = tuple(_goal(path, i, e, track, params) for i, e in enumerate(raw["goal"]))
     if any(v.op == "element" for v in free):
         for i, goal in enumerate(goals):
             if goal.segments is not None:
