@@ -183,6 +183,33 @@ def test_cli_report_png(tmp_path, capsys):
     assert text.startswith(f"wrote {out} (png):") and "3 stills" in text
 
 
+def test_cli_report_with_seats_and_g_filter(tmp_path, capsys, default_report):
+    """--seat and --g-filter as simulate has them: each seat's line and the worst over the
+    seats in the summary, and every g of the page low-passed (the first car's heartline peak
+    below its unfiltered one, the summary's too)."""
+    out = tmp_path / "r.html"
+    assert cli(["report", "default", "-o", out, "--no-stills", "--seat", "0.5,1.0",
+                "--seat=-0.5,1.0", "--g-filter", "2"]) == 0
+    page = out.read_text()
+    for needle in ("seat 0.5,1 m", "seat -0.5,1 m", "seats_worst", "g_filter",
+                   "seats 0.5,1 -0.5,1 m; g filtered at 2 Hz"):
+        assert needle in page, needle
+    params = SimParams(seats=((0.5, 1.0),), g_filter_hz=2.0)
+    filtered = rep.build_report(read_track(bundled_tracks()["default"]), Train(), params,
+                                stills=False)
+    lines = dict(rep.summary_lines(filtered.summary))
+    assert lines["seat 0.5,1 m"].startswith("vertical ")
+    hl = filtered.series["hl_vert"]
+    # the first car's peak: at most the filtered summary's over all cars, and lower than its
+    # own unfiltered peak
+    assert np.nanmax(hl) <= filtered.summary["max_g_vert"] + 0.01
+    assert filtered.summary["max_g_vert"] < default_report.summary["max_g_vert"] - 0.005
+    assert np.nanmax(hl) < np.nanmax(default_report.series["hl_vert"]) - 0.005
+    from tcoaster.render.report_plots import g_title
+    assert g_title(filtered).endswith("low-passed at 2 Hz")
+    assert g_title(default_report) == "g-forces, heartline (first car) and track"
+
+
 @pytest.mark.parametrize("argv, needle", [
     (["report", "no-such-track", "-o", "r.html"], "TRACK: no such file or bundled track"),
     (["report", "default", "-o", "r.pdf"], "-o: expected a .html or .png file"),

@@ -9,7 +9,7 @@ from typing import Callable
 
 from ..errors import OptionError
 from .common import init_runtime
-from .physics import add_simulate_options, build_inputs
+from .physics import add_rider_options, add_simulate_options, build_inputs
 
 
 def _still_size(text: str) -> tuple[int, int]:
@@ -49,8 +49,10 @@ def register(subparsers, add_arch: Callable[[argparse.ArgumentParser], None]) ->
                     "views coloured by speed, and on-ride stills at the moments of maximum "
                     "speed, maximum and minimum vertical g. -o report.html writes one "
                     "self-contained page (images embedded); -o report.png one 1600x2400 "
-                    "figure.")
+                    "figure. --seat adds each seat's g to the summary; --g-filter filters "
+                    "every g of the page.")
     add_simulate_options(p)
+    add_rider_options(p)
     p.add_argument("-o", "--output", required=True, metavar="report.html|report.png",
                    help="the file to write (.html or .png)")
     p.add_argument("--still-size", default="640x360", metavar="WxH",

@@ -147,6 +147,13 @@ def _length(report) -> float:
     return float(report.info["length_m"])
 
 
+def g_title(report) -> str:
+    """The g panel's title: what is plotted, and the filter's cutoff when the g are filtered."""
+    hz = report.params.g_filter_hz
+    return "g-forces, heartline (first car) and track" + \
+        ("" if hz is None else f", low-passed at {hz:g} Hz")
+
+
 def section_figures(report) -> dict:
     """The HTML page's figures: ``g-forces``, ``profile``, ``top`` and ``side``."""
     plt = pyplot()
@@ -154,7 +161,7 @@ def section_figures(report) -> dict:
     out = {}
     fig, axes = plt.subplots(3, 1, figsize=(11, 7.5), sharex=True, layout="constrained")
     draw_g(axes, report.series)
-    axes[0].set_title(f"{name}: g-forces, heartline (first car) and track", fontsize=10)
+    axes[0].set_title(f"{name}: {g_title(report)}", fontsize=10)
     out["g-forces"] = fig
     fig, (a, b) = plt.subplots(2, 1, figsize=(11, 5.5), sharex=True, layout="constrained")
     draw_profile(a, b, report.series, report.bands, _length(report))
@@ -221,5 +228,5 @@ def report_figure(report):
     return fig
 
 
-__all__ = ["BEHAVIOR_COLORS", "draw_g", "draw_profile", "draw_still", "draw_view",
+__all__ = ["BEHAVIOR_COLORS", "draw_g", "draw_profile", "draw_still", "draw_view", "g_title",
            "figure_png", "report_figure", "section_figures", "side_axis"]

@@ -15,13 +15,32 @@ SUMMARY_UNITS = {"ride_time_s": "s", "distance_m": "m", "max_speed_mps": "m/s",
                  "min_speed_mps": "m/s", "airtime_s": "s", "energy_lost_j": "J"}
 
 
+def _num(value) -> str:
+    return "n/a" if value is None else f"{value:.4g}"
+
+
 def summary_lines(summary: dict) -> list[tuple[str, str]]:
-    """``(key, value with unit)`` of the ride summary, as ``tcoaster simulate`` prints it."""
+    """``(key, value with unit)`` of the ride summary, as ``tcoaster simulate`` prints it:
+    the scalars, then with seats one line per seat (``seat LEFT,UP``: vertical, lateral and
+    longitudinal max / min g over all cars, airtime) and the worst over the seats, and with
+    a g filter its cutoff."""
     out = [("end_state", str(summary["end_state"]))]
     for key, value in summary.items():
-        if key == "end_state":
+        if key in ("end_state", "seats", "seats_worst", "g_filter_hz"):
             continue
         out.append((key, "n/a" if value is None else f"{value:.4g} {SUMMARY_UNITS.get(key, 'g')}"))
+    for seat in summary.get("seats", ()):
+        out.append((f"seat {seat['left']:g},{seat['up']:g} m",
+                    f"vertical {_num(seat['max_g_vert'])} / {_num(seat['min_g_vert'])} g, "
+                    f"lateral {_num(seat['max_g_lat'])} / {_num(seat['min_g_lat'])} g, "
+                    f"longitudinal {_num(seat['max_g_long'])} / {_num(seat['min_g_long'])} g, "
+                    f"airtime {_num(seat['airtime_s'])} s"))
+    if "seats_worst" in summary:
+        out.append(("seats_worst", ", ".join(f"{k} {_num(v)} g"
+                                             for k, v in summary["seats_worst"].items())))
+    if "g_filter_hz" in summary:
+        out.append(("g_filter", f"{summary['g_filter_hz']:g} Hz (every g on this page: "
+                                f"zero-phase 4th-order Butterworth low-pass)"))
     return out
 
 
@@ -48,9 +67,14 @@ def inputs_line(report) -> str:
     """The train and the main simulation settings in one line."""
     tr, p = report.train, report.params
     car = tr.cars[0]
-    return (f"{len(tr.cars)} cars x {car.mass:g} kg, {car.length:g} m (gap {car.gap:g} m); "
+    line = (f"{len(tr.cars)} cars x {car.mass:g} kg, {car.length:g} m (gap {car.gap:g} m); "
             f"rolling {p.rolling:g}, drag {p.drag:g} m^2, g {p.gravity:g} m/s^2, heartline "
             f"{p.heartline:g} m, dt {p.dt:g} s, {p.integrator}, {p.friction_model} friction")
+    if p.seats:
+        line += "; seats " + " ".join(f"{left:g},{up:g}" for left, up in p.seats) + " m"
+    if p.g_filter_hz is not None:
+        line += f"; g filtered at {p.g_filter_hz:g} Hz"
+    return line
 
 
 def moment_caption(m) -> str:
