@@ -14,8 +14,11 @@ a socket or a block device is an error. Every ``OSError`` names the path the cal
 the temporary file.
 
 The temporary file is ``.NAME.tcoaster-tmp.PID.RANDOM`` (NAME shortened so the whole name fits
-the usual 255-byte limit). A process killed in the middle of a write leaves it behind; the next
-write to the same target removes such files whose process no longer runs.
+the usual 255-byte limit). Each temporary path is announced to the observer that
+:func:`set_temp_observer` installs (the command line's Ctrl-C watchdog,
+:mod:`tcoaster.cli.interrupt`, which removes the ones still there when it has to end the
+process from outside). A process killed otherwise in the middle of a write leaves it behind;
+the next write to the same target removes such files whose process no longer runs.
 """
 from __future__ import annotations
 
@@ -30,6 +33,21 @@ _TEMP_TAG = ".tcoaster-tmp."
 _MAX_NAME_BYTES = 255
 
 _TEXT_MODES = ("w", "wt")
+_observer = None  # called with each new temporary path (set_temp_observer)
+
+
+def set_temp_observer(callback) -> None:
+    """Call ``callback(path)`` with every temporary path this module creates or hands out from
+    now on (``None``: nobody). The callback must not raise; it is told nothing when a path is
+    renamed or removed (a path that is gone is simply not there to remove)."""
+    global _observer
+    _observer = callback
+
+
+def _announce(path: str) -> None:
+    if _observer is not None:
+        _observer(path)
+
 _BINARY_MODES = ("wb",)
 
 
@@ -74,6 +92,7 @@ def _create_temp(target: str) -> tuple[int, str]:
         | getattr(os, "O_CLOEXEC", 0)
     for _ in range(100):
         tmp = os.path.join(directory, f"{prefix}{os.getpid()}.{secrets.token_hex(6)}")
+        _announce(tmp)  # before it exists: a kill between the two leaves nothing unknown
         try:
             # mode 0o666 lets the umask decide, as for a plain open(); mkstemp would force 0o600
             return os.open(tmp, flags, 0o666), tmp
@@ -89,7 +108,9 @@ def temp_path(target: str | os.PathLike, suffix: str = "") -> str:
     directory, base = os.path.split(os.path.realpath(os.fspath(target)))
     prefix = _temp_prefix(base)
     _remove_stale_temps(directory, prefix)
-    return os.path.join(directory, f"{prefix}{os.getpid()}.{secrets.token_hex(6)}{suffix}")
+    path = os.path.join(directory, f"{prefix}{os.getpid()}.{secrets.token_hex(6)}{suffix}")
+    _announce(path)
+    return path
 
 
 def _target(path: str) -> tuple[str, bool]:

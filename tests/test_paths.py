@@ -213,6 +213,26 @@ def test_ctrl_c_inside_a_long_kernel_stops_within_a_second(tmp_path):
     assert "Traceback" not in err and err.count("tcoaster: interrupted") == 1
     assert took < 2.5
     assert not (tmp_path / "s.csv").exists()  # never a partial output
-    # ended from outside, the process may leave its hidden temp file: the next write cleans it
+    # ended from outside by the watchdog, which removed the sweep's temporary file first
+    assert _temps(tmp_path) == []
     atomic_write_text(tmp_path / "s.csv", "next\n")
     assert _temps(tmp_path) == [] and (tmp_path / "s.csv").read_text() == "next\n"
+
+
+def test_a_command_killed_from_outside_leaves_no_temporary_file(tmp_path):
+    """SIGKILL (the OOM killer, a scheduler's time limit) cannot be caught; the watchdog sees
+    the command's end and removes the temporary file of the output it was writing."""
+    argv = ["sweep", "default", "--vary", "car-mass=300:900:400", "--vary",
+            "rolling=0.01:0.03:500", "--duration", "600", "-o", str(tmp_path / "s.csv")]
+    proc = subprocess.Popen([*TCOASTER, *argv], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 60.0
+    while not _temps(tmp_path) and time.monotonic() < deadline:  # the output is open
+        time.sleep(0.1)
+    assert _temps(tmp_path), "the sweep never opened its output"
+    proc.kill()
+    proc.wait(timeout=30)
+    deadline = time.monotonic() + 5.0
+    while _temps(tmp_path) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert _temps(tmp_path) == [] and list(tmp_path.iterdir()) == []

@@ -13,8 +13,10 @@ process** before anything heavy is imported:
   ``KeyboardInterrupt`` reaches :func:`tcoaster.cli.main.main`, which cleans up, prints
   ``tcoaster: interrupted`` and returns 130), the watchdog prints that line itself and sends
   SIGINT again, which now ends the process the way an unhandled Ctrl-C does (exit status 130
-  in the shell). A temporary file left behind is removed by the next write to the same target
-  (:mod:`tcoaster.atomic`).
+  in the shell). Before that it removes the temporary files of :mod:`tcoaster.atomic` the
+  command announced on a third pipe (each temporary path as it is made): ended from outside,
+  the command leaves no partial output behind. When the command ends without Ctrl-C (killed
+  from elsewhere, or normally) the watchdog removes whatever announced path still exists.
 
 The watchdog is a grandchild that holds no pipe of the caller except stderr and exits when the
 command exits (it watches a lifeline pipe), so callers that read the command's output see end
@@ -54,20 +56,69 @@ def _reset_after_first_sigint() -> bool:
         return False
 
 
-def _watch(wake: int, lifeline: int, parent: int) -> None:  # pragma: no cover (child process)
+class _Temps:
+    """The temporary paths the command announced (NUL-terminated on the ``temps`` pipe)."""
+
+    def __init__(self, fd: int) -> None:
+        self.fd, self.paths, self.rest, self.open = fd, set(), b"", True
+
+    def watched(self) -> list[int]:
+        """The pipe while its writers may still write (``[]`` at end of file)."""
+        return [self.fd] if self.open else []
+
+    def read(self) -> None:
+        """Take in what the pipe holds now (without blocking)."""
+        while self.open:
+            ready, _, _ = select.select([self.fd], [], [], 0)
+            if not ready:
+                return
+            try:
+                data = os.read(self.fd, 65536)
+            except OSError:
+                data = b""
+            if not data:
+                self.open = False
+                return
+            *done, self.rest = (self.rest + data).split(b"\0")
+            self.paths.update(done)
+
+    def remove(self) -> None:
+        """Unlink every announced path that still exists (renamed or removed ones are gone)."""
+        self.read()
+        for path in self.paths:
+            try:
+                os.unlink(path)
+            except OSError:
+                pass
+        self.paths.clear()
+
+
+def _watch(wake: int, lifeline: int, parent: int, temps_fd: int
+           ) -> None:  # pragma: no cover (child process)
     """The watchdog's life: wait for SIGINT's byte or the command's end."""
+    import time
+
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # a terminal Ctrl-C reaches us too
+    temps = _Temps(temps_fd)
     while True:
-        ready, _, _ = select.select([wake, lifeline], [], [])
+        ready, _, _ = select.select([wake, lifeline, *temps.watched()], [], [])
+        if temps_fd in ready:
+            temps.read()
         if lifeline in ready:
+            temps.remove()
             return
-        data = os.read(wake, 64)
-        if signal.SIGINT in data:
+        if wake in ready and signal.SIGINT in os.read(wake, 64):
             break
     for attempt in range(2):
-        ready, _, _ = select.select([lifeline], [], [], GRACE_S)
-        if ready:
-            return
+        deadline = time.monotonic() + GRACE_S
+        while (left := deadline - time.monotonic()) > 0:
+            ready, _, _ = select.select([lifeline, *temps.watched()], [], [], left)
+            if temps_fd in ready:
+                temps.read()
+            if lifeline in ready:
+                temps.remove()
+                return
+        temps.remove()  # a kernel launch holds the command: nothing is written meanwhile
         if attempt == 0:
             # the command may be inside a progress bar's line (it is in a kernel launch, so
             # it cannot close the bar as tcoaster.cli.main does): start a line of our own,
@@ -79,6 +130,21 @@ def _watch(wake: int, lifeline: int, parent: int) -> None:  # pragma: no cover (
             os.kill(parent, signal.SIGKILL)  # someone re-installed a Python handler
 
 
+def _announce_temps_to(fd: int) -> None:
+    """Have :mod:`tcoaster.atomic` write each temporary path it makes to ``fd``, NUL-ended
+    (best effort: a full pipe drops the path, which the next write's stale-file sweep still
+    removes)."""
+    from .. import atomic
+
+    def tell(path: str) -> None:
+        try:
+            os.write(fd, os.fsencode(path) + b"\0")
+        except OSError:
+            pass
+
+    atomic.set_temp_observer(tell)
+
+
 def install() -> bool:
     """Start the watchdog for this process (the CLI calls this first). True when it runs."""
     if os.name != "posix" or not hasattr(os, "fork") or \
@@ -87,13 +153,14 @@ def install() -> bool:
     try:
         wake_r, wake_w = os.pipe()
         life_r, life_w = os.pipe()
+        temps_r, temps_w = os.pipe()
     except OSError:
         return False
     parent = os.getpid()
     try:
         child = os.fork()
     except OSError:
-        for fd in (wake_r, wake_w, life_r, life_w):
+        for fd in (wake_r, wake_w, life_r, life_w, temps_r, temps_w):
             os.close(fd)
         return False
     if child == 0:  # pragma: no cover (child process)
@@ -103,19 +170,24 @@ def install() -> bool:
             if os.fork() == 0:
                 os.close(wake_w)
                 os.close(life_w)
+                os.close(temps_w)
                 null = os.open(os.devnull, os.O_RDWR)
                 os.dup2(null, 0)
                 os.dup2(null, 1)
-                _watch(wake_r, life_r, parent)
+                _watch(wake_r, life_r, parent, temps_r)
         except BaseException:  # noqa: BLE001  (never a traceback from the watchdog)
             code = 0
         os._exit(code)
     os.waitpid(child, 0)
     os.close(wake_r)
     os.close(life_r)
+    os.close(temps_r)
     os.set_inheritable(life_w, False)
     os.set_inheritable(wake_w, False)
+    os.set_inheritable(temps_w, False)
     os.set_blocking(wake_w, False)
+    os.set_blocking(temps_w, False)
+    _announce_temps_to(temps_w)
     try:
         signal.set_wakeup_fd(wake_w, warn_on_full_buffer=False)
     except (ValueError, OSError):
