@@ -264,8 +264,9 @@ def roll_profile(tracks: Sequence[Track], offset: np.ndarray, seg_len: np.ndarra
     formula of :class:`scipy.interpolate.PchipInterpolator` at open ends) through those key
     values over arc length, whose slope is continuous at every key point; a closed track's
     knots are extended periodically (the roll repeats with the lap's total roll added), so the
-    roll rate is also continuous where the circuit closes. A smooth track with one segment, or with a segment
-    of (nearly) zero length, is interpolated linearly. Vectorized over all tracks at once.
+    roll rate is also continuous where the circuit closes. A smooth track with one segment, or
+    with a segment of (nearly) zero length, is interpolated linearly. Vectorized over all
+    tracks at once.
 
     Returns ``roll_before[Gt]`` (rad, the absolute roll at each segment's start),
     ``roll_slope[Gt, 2]`` (rad/m, the roll rate at the segment's start and end; zero for
