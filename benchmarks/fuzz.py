@@ -2,7 +2,7 @@
 
 Run the full campaign (the acceptance bar of docs/cli.md, "Hostile input"):
 
-    python benchmarks/fuzz.py --files 10000 --cli 300 --seed 1
+    python benchmarks/fuzz.py --files 10000 --cli 300 --nl2 600 --specs 2000 --seed 1
 
 and a small seeded sample runs in the tests (tests/test_fuzz.py). Every mutated file goes
 through ``parse_track``; a file may be rejected only with a ``TrackFormatError`` (file, line,
@@ -12,6 +12,16 @@ in this process; each must exit 0, 1 (validate findings) or 2 (bad input) -- nev
 internal error) -- print at most one line on stderr, print strictly valid JSON (no NaN or
 Infinity) when it prints any, and let no NumPy ``RuntimeWarning`` through. The option and
 path cases run the same checks on fixed command lines.
+
+Two more inputs of the tool get the same treatment. ``--nl2``: mutated NoLimits 2 CSV exports
+(rows deleted, duplicated, reordered or cut; fields emptied, swapped for extreme or malformed
+numbers, dropped or added; header names, separators and decimal commas changed; zero and
+scaled vectors; stray characters) through ``tcoaster import``: exit 0 with a track of finite
+numbers in range, or exit 2 with one line naming the CSV. ``--specs``: mutated
+``tcoaster optimize`` SPEC files (any value replaced by NaN, infinities, wrong types, nested
+tables, huge or negative numbers) through :func:`tcoaster.optimize.load_spec`: a spec that
+loads holds only finite numbers, one that does not raises a one-line ``OptionError`` starting
+with the spec's path.
 
 The script prints one line per failure and a summary; the exit status is the number of
 failures (0: clean).
@@ -135,7 +145,12 @@ class Report:
     files: int = 0
     accepted: int = 0
     cli_runs: int = 0
+    nl2: int = 0
+    nl2_accepted: int = 0
+    specs: int = 0
+    specs_accepted: int = 0
     failures: list[str] = field(default_factory=list)
+    last_stderr: str = ""  # what the last run_cli printed on stderr
 
     def fail(self, what: str) -> None:
         self.failures.append(" ".join(what.split())[:400])
@@ -195,6 +210,7 @@ def run_cli(argv: list[str], report: Report, label: str, *, codes=(0, 1, 2)) -> 
         warnings.simplefilter("always")
         code = main(argv)
     stderr = err.getvalue()
+    report.last_stderr = stderr
     lines = [line for line in stderr.replace("\r", "\n").split("\n") if line.strip()
              and not line.lstrip().startswith(("sweep:", "simulate:", "optimize:", "render:"))]
     if code not in codes:
@@ -253,7 +269,187 @@ def option_cases(directory: Path) -> list[list[str]]:
     ]
 
 
-def campaign(n_files: int, n_cli: int, seed: int, *, options: bool = True) -> Report:
+# -- NoLimits 2 CSV imports -------------------------------------------------------------------
+NL2_VALUES = ["nan", "inf", "-inf", "1e308", "-1e308", "", "1e-320", "0", "-0", "abc", "1,5",
+              "0x10", "1e400", "  ", "+", "1.#INF", "٣", "100001", "1.01", "-1.0000001"]
+
+
+def nl2_seed() -> list[str]:
+    """The bundled ``default`` exported as NL2 writes it, every 2 m: the mutation seed."""
+    from tcoaster.track.coaster import read_track
+    from tcoaster.track.nl2csv import format_nl2csv
+
+    return format_nl2csv(read_track(ROOT / "tracks" / "default.coaster"), 2.0).splitlines()
+
+
+def _mutate_row(rng: random.Random, lines: list[str], i: int) -> None:
+    fields = lines[i].split("\t")
+    roll = rng.random()
+    if roll < 0.45:
+        fields[rng.randrange(len(fields))] = rng.choice(NL2_VALUES)
+    elif roll < 0.6 and len(fields) > 1:
+        del fields[rng.randrange(len(fields))]
+    elif roll < 0.7:
+        fields.append("1.0")
+    elif roll < 0.8 and len(fields) >= 13:  # a zero Front, Left or Up vector
+        k = rng.choice([4, 7, 10])
+        fields[k:k + 3] = ["0", "0", "0"]
+    elif roll < 0.9 and len(fields) >= 4:  # a position scaled far away, flipped or zeroed
+        with contextlib.suppress(ValueError):
+            fields[1] = repr(float(fields[1]) * rng.choice([1e3, 1e6, -1.0, 0.0]))
+    else:
+        pos = rng.randrange(len(lines[i]) + 1)
+        lines[i] = lines[i][:pos] + chr(rng.randrange(1, 0x300)) + lines[i][pos:]
+        return
+    lines[i] = "\t".join(fields)
+
+
+def mutate_nl2(rng: random.Random, seed: list[str]) -> bytes:
+    """One mutated NL2 CSV file."""
+    lines = list(seed)
+    for _ in range(rng.choice([1, 1, 2, 3])):
+        i = rng.randrange(1, len(lines)) if len(lines) > 1 else 0
+        roll = rng.random()
+        if roll < 0.4:
+            _mutate_row(rng, lines, i)
+        elif roll < 0.5 and len(lines) > 2:
+            del lines[i]
+        elif roll < 0.55:
+            lines.insert(i, lines[i])
+        elif roll < 0.6:
+            lines = lines[:rng.randint(0, len(lines))]
+        elif roll < 0.65:
+            lines = lines[:1] + [lines[min(1, len(lines) - 1)]] * rng.randint(1, 50)
+        elif roll < 0.7:
+            lines = lines[:1] + lines[1:][::-1]
+        elif roll < 0.8:
+            lines[0] = lines[0].replace(rng.choice(["PosX", "UpY", "No.", "FrontZ"]),
+                                        rng.choice(["PosY", "Pos X", "posx", "", "No"]))
+        elif roll < 0.88:
+            lines = [line.replace("\t", rng.choice([",", ";", " ", "\t "])) for line in lines]
+        elif roll < 0.93:
+            lines = [line.replace(".", ",").replace("\t", ";") for line in lines]
+        else:
+            lines.insert(i, rng.choice(["", "#", "\t", "1"]))
+    data = "\n".join(lines).encode("utf-8", "surrogatepass")
+    if rng.random() < 0.1:
+        data = data.replace(b"\n", b"\r\n")
+    if rng.random() < 0.05:
+        data = b"\xef\xbb\xbf" + data
+    return data
+
+
+def fuzz_nl2(rng: random.Random, n: int, report: Report, directory: Path) -> None:
+    """``tcoaster import`` on ``n`` mutated NL2 CSV files."""
+    from tcoaster.track.coaster import read_track
+
+    seed = nl2_seed()
+    for k in range(n):
+        path, out = directory / f"nl2_{k}.csv", directory / f"nl2_{k}.coaster"
+        path.write_bytes(mutate_nl2(rng, seed))
+        code = run_cli(["import", str(path), "-o", str(out), "-q"], report,
+                       f"nl2_{k} (import)", codes=(0, 2))
+        report.nl2 += 1
+        if code == 0:
+            report.nl2_accepted += 1
+            _check_accepted(read_track(out), report, f"nl2_{k} (import)")
+        elif out.exists():
+            report.fail(f"nl2_{k} (import): exit {code} but {out.name} was written")
+        elif code == 2 and path.name not in report.last_stderr:
+            report.fail(f"nl2_{k} (import): the error does not name the CSV: "
+                        f"{report.last_stderr.strip()[:300]!r}")
+
+
+# -- optimize SPEC files ----------------------------------------------------------------------
+SPEC_TEXT = """track = "default"
+seed = 1
+population = 8
+generations = 2
+sigma = 0.3
+end_state = "completed"
+[simulate]
+initial_speed = 1.0
+g_filter = 2.0
+seat = [[0.5, 1.0]]
+dt = 0.001
+cars = 5
+[[free]]
+op = "move-key"
+index = 31
+axis = "y"
+range = [-1.0, 1.0]
+[[free]]
+op = "move-aux"
+index = 31
+side = "out"
+axis = "x"
+range = [-1.0, 1.0]
+[[free]]
+op = "roll"
+index = 41
+range = [-5.0, 5.0]
+[[goal]]
+quantity = "min_g_vert"
+segments = [30, 33]
+target = 0.0
+weight = 1.0
+[[goal]]
+quantity = "seat_max_abs_g_lat"
+max = 1.0
+"""
+SPEC_VALUES = ["nan", "inf", "-inf", "-1", "0", "1e308", "true", '"x"', "[]", "[1]",
+               "[[1, 2, 3]]", "{a = 1}", "1.5", "2147483648", "-0.0", "[nan, 1.0]",
+               "[-inf, inf]", "[[nan, 1.0]]", "[[1e308, 1.0]]", '[["a", 1.0]]', "1979-05-27",
+               "[5, 3]", "[0, 1e9]", '"completed"', '"roll"', '"element"', "99", "-5"]
+
+
+def mutate_spec(rng: random.Random) -> str:
+    """One mutated SPEC: values replaced, keys dropped, tables duplicated or renamed."""
+    lines = SPEC_TEXT.splitlines()
+    for _ in range(rng.randint(1, 3)):
+        i = rng.randrange(len(lines))
+        roll = rng.random()
+        if roll < 0.7 and "=" in lines[i]:
+            lines[i] = lines[i].split("=")[0] + "= " + rng.choice(SPEC_VALUES)
+        elif roll < 0.8:
+            del lines[i]
+        elif roll < 0.9:
+            lines.insert(i, lines[i])
+        else:
+            lines[i] = lines[i].replace("[[", "[").replace("]]", "]")
+    return "\n".join(lines) + "\n"
+
+
+def fuzz_specs(rng: random.Random, n: int, report: Report, directory: Path) -> None:
+    """:func:`tcoaster.optimize.load_spec` on ``n`` mutated SPEC files."""
+    from tcoaster.errors import TcoasterError
+    from tcoaster.optimize import load_spec
+
+    for k in range(n):
+        path = directory / f"spec_{k}.toml"
+        path.write_text(mutate_spec(rng), encoding="utf-8")
+        report.specs += 1
+        try:
+            spec = load_spec(path)
+        except TcoasterError as err:
+            text = str(err)
+            if "\n" in text or not text.startswith(str(path)):
+                report.fail(f"spec_{k}: malformed message {text!r}")
+            continue
+        except Exception as err:  # noqa: BLE001  (what the campaign looks for)
+            report.fail(f"spec_{k}: {type(err).__name__}: {err}")
+            continue
+        report.specs_accepted += 1
+        numbers = [spec.sigma, spec.params.initial_speed, spec.params.dt,
+                   *(g.weight for g in spec.goals),
+                   *(x for g in spec.goals for x in (g.target, g.low, g.high) if x is not None),
+                   *(x for v in spec.free for x in (v.low, v.high))]
+        if not all(math.isfinite(x) for x in numbers):
+            report.fail(f"spec_{k}: accepted a non-finite number: {numbers}")
+
+
+def campaign(n_files: int, n_cli: int, seed: int, *, options: bool = True, n_nl2: int = 0,
+             n_specs: int = 0) -> Report:
     """Run the whole campaign; see the module docstring."""
     from tcoaster import runtime
 
@@ -267,6 +463,8 @@ def campaign(n_files: int, n_cli: int, seed: int, *, options: bool = True) -> Re
         if options:
             for k, argv in enumerate(option_cases(directory)):
                 run_cli(argv, report, f"option case {k} ({' '.join(argv)})")
+        fuzz_nl2(rng, n_nl2, report, directory)
+        fuzz_specs(rng, n_specs, report, directory)
     return report
 
 
@@ -274,14 +472,18 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--files", type=int, default=10_000, help="mutated files through the reader")
     p.add_argument("--cli", type=int, default=300, help="files through info/validate/simulate")
+    p.add_argument("--nl2", type=int, default=600, help="mutated NL2 CSV files through import")
+    p.add_argument("--specs", type=int, default=2000, help="mutated optimize SPEC files")
     p.add_argument("--seed", type=int, default=1)
     args = p.parse_args(argv)
     began = time.perf_counter()
-    report = campaign(args.files, args.cli, args.seed)
+    report = campaign(args.files, args.cli, args.seed, n_nl2=args.nl2, n_specs=args.specs)
     for line in report.failures:
         print("FAIL", line)
     print(f"fuzz: {report.files} files ({report.accepted} accepted), {report.cli_runs} CLI runs, "
-          f"{len(report.failures)} failures, {time.perf_counter() - began:.1f} s")
+          f"{report.nl2} NL2 CSV imports ({report.nl2_accepted} accepted), {report.specs} specs "
+          f"({report.specs_accepted} accepted), {len(report.failures)} failures, "
+          f"{time.perf_counter() - began:.1f} s")
     return min(len(report.failures), 255)
 
 

@@ -30,6 +30,32 @@ def test_the_checks_catch_what_they_look_for(tmp_path):
 
 
 def test_fuzz_sample_finds_nothing():
-    report = fuzz.campaign(n_files=1500, n_cli=24, seed=20261217)
+    report = fuzz.campaign(n_files=1500, n_cli=24, seed=20261217, n_nl2=40, n_specs=300)
     assert report.files == 1500 and report.accepted > 100
+    assert report.nl2 == 40 and 0 < report.nl2_accepted < 40
+    assert report.specs == 300 and 0 < report.specs_accepted < 300
     assert report.failures == []
+
+
+def test_nl2_and_spec_checks_catch_what_they_look_for(tmp_path, monkeypatch):
+    """The CSV and spec campaigns report a planted fault: an import whose error does not name
+    the file, and a spec loader that lets an exception other than OptionError out."""
+    import tcoaster.optimize as opt
+    from tcoaster.errors import OptionError
+    from tcoaster.track import nl2csv
+
+    def anonymous(lines, file="<csv>"):
+        raise OptionError("somewhere: bad")
+
+    monkeypatch.setattr(nl2csv, "parse_nl2csv", anonymous)
+    report = fuzz.Report()
+    fuzz.fuzz_nl2(random.Random(1), 3, report, tmp_path)
+    assert len(report.failures) == 3 and "does not name the CSV" in report.failures[0]
+
+    def broken(path):
+        raise KeyError("planted")
+
+    monkeypatch.setattr(opt, "load_spec", broken)
+    report = fuzz.Report()
+    fuzz.fuzz_specs(random.Random(1), 2, report, tmp_path)
+    assert len(report.failures) == 2 and "KeyError" in report.failures[0]
