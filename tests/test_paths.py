@@ -236,3 +236,25 @@ def test_a_command_killed_from_outside_leaves_no_temporary_file(tmp_path):
     while _temps(tmp_path) and time.monotonic() < deadline:
         time.sleep(0.05)
     assert _temps(tmp_path) == [] and list(tmp_path.iterdir()) == []
+
+
+def test_watchdog_forgets_renamed_temporaries_but_removes_the_rest(tmp_path):
+    """A PNG sequence announces a temporary path per frame: the watchdog's list stays short
+    (gone paths are forgotten past 1,024), and what still exists is removed at the end."""
+    from tcoaster.cli import interrupt
+
+    r, w = os.pipe()
+    temps = interrupt._Temps(r)
+    left = tmp_path / ".a.png.tcoaster-tmp.1.abc"
+    left.write_bytes(b"partial")
+    os.write(w, os.fsencode(str(left)) + b"\0")
+    for i in range(3000):  # renamed into place long ago: no file any more
+        os.write(w, os.fsencode(str(tmp_path / f".f{i}.png.tcoaster-tmp.1.x")) + b"\0")
+        if i % 500 == 0:
+            temps.read()
+    temps.read()
+    assert len(temps.paths) <= interrupt._PRUNE_AT and os.fsencode(str(left)) in temps.paths
+    os.close(w)
+    temps.remove()
+    assert list(tmp_path.iterdir()) == [] and not temps.open
+    os.close(r)

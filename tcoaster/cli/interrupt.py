@@ -33,6 +33,8 @@ import sys
 
 #: Seconds the command gets to stop by itself after Ctrl-C.
 GRACE_S = 0.8
+_PRUNE_AT = 1024  # announced temporary paths before the watchdog forgets the gone ones
+_KEEP_NEWEST = 16
 _SA_RESETHAND = 0x80000000  # Linux, all architectures glibc supports
 
 
@@ -57,10 +59,15 @@ def _reset_after_first_sigint() -> bool:
 
 
 class _Temps:
-    """The temporary paths the command announced (NUL-terminated on the ``temps`` pipe)."""
+    """The temporary paths the command announced (NUL-terminated on the ``temps`` pipe).
+
+    A long PNG sequence announces one per frame; past :data:`_PRUNE_AT` paths the ones already
+    renamed or removed are forgotten (the newest :data:`_KEEP_NEWEST` are kept whatever: a
+    path is announced just before its file is created)."""
 
     def __init__(self, fd: int) -> None:
         self.fd, self.paths, self.rest, self.open = fd, set(), b"", True
+        self.newest: list[bytes] = []
 
     def watched(self) -> list[int]:
         """The pipe while its writers may still write (``[]`` at end of file)."""
@@ -81,6 +88,9 @@ class _Temps:
                 return
             *done, self.rest = (self.rest + data).split(b"\0")
             self.paths.update(done)
+            self.newest = (self.newest + done)[-_KEEP_NEWEST:]
+            if len(self.paths) > _PRUNE_AT:
+                self.paths = {p for p in self.paths if os.path.lexists(p)} | set(self.newest)
 
     def remove(self) -> None:
         """Unlink every announced path that still exists (renamed or removed ones are gone)."""
