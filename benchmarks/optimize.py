@@ -1,9 +1,14 @@
 """Candidates evaluated per second by the optimizer: build + full ride + objective.
 
 Populations of the bundled ``default`` track (5-car train, dt 1 ms, the whole circuit from the
-station) whose camelback crest and second turn are perturbed as ``tcoaster optimize`` would
-(``move-key`` / ``move-aux`` / ``roll`` free variables with random offsets), evaluated three ways
-in the same run:
+station) whose camelback crest (key point 31 up or down by up to 0.5 m, its out-aux point along
+x by up to 0.3 m) and key point 35 (up or down by up to 0.5 m) are perturbed as
+``tcoaster optimize`` would (``move-key`` / ``move-aux`` free variables, random offsets),
+evaluated three ways in the same run. The ranges keep every candidate feasible, so every one is
+ridden: the optimizer does not ride a candidate that fails the screening (a segment ``roll`` on
+this circuit breaks the closing frame beyond 0.5 deg, a 1 m move of these short segments their
+curvature limit), and a population of those would measure the screening instead. The
+``rides`` column says how many were ridden.
 
 * **batched** -- :func:`tcoaster.optimize.search.evaluate`: one ``build_table`` of the whole
   population and one ``simulate`` (chunked to the 2 GiB bound), screening and objective in
@@ -44,17 +49,18 @@ dt = 0.001
 op = "move-key"
 index = 31
 axis = "y"
-range = [-1.0, 1.0]
+range = [-0.5, 0.5]
 [[free]]
 op = "move-aux"
 index = 31
 side = "out"
 axis = "x"
-range = [-1.0, 1.0]
+range = [-0.3, 0.3]
 [[free]]
-op = "roll"
-index = 41
-range = [-5.0, 5.0]
+op = "move-key"
+index = 35
+axis = "y"
+range = [-0.5, 0.5]
 [[goal]]
 quantity = "min_g_vert"
 target = 0.0
@@ -76,11 +82,12 @@ def population(spec, n: int, seed: int = 0) -> list[np.ndarray]:
     return [offsets_of(spec, rng.uniform(0.0, 1.0, len(spec.free))) for _ in range(n)]
 
 
-def batched(spec, offsets) -> tuple[float, Timing]:
+def batched(spec, offsets) -> tuple[float, Timing, int]:
+    """Seconds, where they went, and how many candidates were ridden."""
     timing = Timing()
     t0 = time.perf_counter()
-    evaluate(spec, offsets, None, timing)
-    return time.perf_counter() - t0, timing
+    evals = evaluate(spec, offsets, None, timing)
+    return time.perf_counter() - t0, timing, sum(e.end_state is not None for e in evals)
 
 
 def one_by_one(spec, offsets) -> float:
@@ -124,18 +131,18 @@ def main() -> None:
     t_np = numpy_twins(spec, base)
     print(f"baselines on {n_base} candidates: one call each {n_base / t_one:.2f} cand/s, "
           f"NumPy twins {n_base / t_np:.2f} cand/s")
-    print(f"{'population':>10} {'chunk':>6} {'seconds':>8} {'cand/s':>8} {'x one-by-one':>12} "
-          f"{'x numpy':>8}   where the time goes (s): candidates geometry screening physics "
-          "objective")
+    print(f"{'population':>10} {'chunk':>6} {'rides':>6} {'seconds':>8} {'cand/s':>8} "
+          f"{'x one-by-one':>12} {'x numpy':>8}   where the time goes (s): candidates geometry "
+          "screening physics objective")
     for n in args.populations:
         for generation in range(args.generations):
             offs = population(spec, n, seed=2 + generation)
             # a generation of n candidates is one batch (chunked only by the memory bound)
-            seconds, timing = batched(dataclasses.replace(spec, population=n), offs)
+            seconds, timing, rides = batched(dataclasses.replace(spec, population=n), offs)
             rate = n / seconds
             label = f"{n}" if args.generations == 1 else f"{n} g{generation + 1}"
             print(f"{label:>10} {chunk_size(dataclasses.replace(spec, population=n)):>6} "
-                  f"{seconds:>8.2f} {rate:>8.1f} "
+                  f"{rides:>6} {seconds:>8.2f} {rate:>8.1f} "
                   f"{rate / (n_base / t_one):>12.1f} {rate / (n_base / t_np):>8.1f}   "
                   f"{timing.candidates:.2f} {timing.geometry:.2f} {timing.screening:.2f} "
                   f"{timing.physics:.2f} {timing.objective:.2f}", flush=True)

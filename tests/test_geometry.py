@@ -360,3 +360,24 @@ def test_binormal_and_behavior_are_derived_on_first_read():
     m = int(tab.n_samples[0])
     assert tab.behavior.dtype == np.int32 and not tab.behavior[0, m:].any()
     assert not b[0, m:].any()
+
+
+def test_select_takes_tracks_bit_for_bit():
+    """``TrackTable.select``: the chosen tracks' rows, in the given order, equal to a table
+    built of those tracks alone (within their samples and segments; padding is the source's)."""
+    rng = np.random.default_rng(5)
+    tracks = [random_track(rng, n) for n in (2, 5, 3, 4)]
+    whole = build_table(tracks, ds=0.1)
+    sub = whole.select([2, 0])
+    alone = build_table([tracks[2], tracks[0]], ds=0.1)
+    assert sub.n_tracks == 2 and sub.tracks == (tracks[2], tracks[0])
+    for k in range(2):
+        n, g = int(alone.n_samples[k]), int(alone.n_segments[k])
+        assert sub.n_samples[k] == n and sub.n_segments[k] == g
+        for name in ("position", "tangent", "up", "curvature", "roll", "segment", "t"):
+            np.testing.assert_array_equal(getattr(sub, name)[k, :n], getattr(alone, name)[k, :n])
+        np.testing.assert_array_equal(sub.seg_start[k, :g + 1], alone.seg_start[k, :g + 1])
+        np.testing.assert_array_equal(sub.binormal[k, :n], alone.binormal[k, :n])
+    assert (sub.ds == alone.ds).all() and (sub.length == alone.length).all()
+    with pytest.raises(IndexError):
+        whole.select([4])

@@ -311,6 +311,48 @@ def test_each_generation_is_one_build_and_one_simulate(tmp_path, monkeypatch):
     assert result.evaluations == 13 and len(result.log) == 2
 
 
+def test_screened_out_candidates_are_not_ridden(tmp_path, monkeypatch):
+    """A candidate that fails the screening costs INFEASIBLE * (1 + failed checks) without a
+    ride; the others are ridden as one batch and score as they do alone; the start track is
+    ridden even when it fails the screening (its end state is what candidates must match)."""
+    from tcoaster.optimize import search
+
+    spec = _small_spec(tmp_path)
+    offsets = [np.array([0.0]), np.array([-3.9]), np.array([1.5])]
+    calls = []
+    real_sim = search.simulate
+
+    def sim(table, *a, **kw):
+        calls.append(table.n_tracks)
+        return real_sim(table, *a, **kw)
+
+    monkeypatch.setattr(search, "simulate", sim)
+    real_screen = search.screen
+
+    def screen_fails_second(tracks, table, intersections=None):
+        fails = real_screen(tracks, table, intersections)
+        fails[1] += 2  # as if two checks failed
+        return fails
+
+    monkeypatch.setattr(search, "screen", screen_fails_second)
+    evals = search.evaluate(spec, offsets, None, search.Timing())
+    assert calls == [2]
+    assert evals[1].objective == search.INFEASIBLE * (1 + 2 + int(real_screen(
+        [evals[1].track], search.build_table([evals[1].track], ds=spec.params.ds))[0]))
+    assert evals[1].end_state is None and evals[1].values is None
+    monkeypatch.setattr(search, "screen", real_screen)
+    for i in (0, 2):
+        alone = search.evaluate(spec, [offsets[i]], None, search.Timing())[0]
+        assert evals[i].objective == alone.objective and evals[i].values == alone.values
+        assert evals[i].end_state == alone.end_state is not None
+    monkeypatch.setattr(search, "screen", lambda tracks, table, i=None: np.ones(len(tracks),
+                                                                               dtype=np.int64))
+    calls.clear()
+    start = search.evaluate(spec, [offsets[0]], None, search.Timing(), ride_all=True)[0]
+    assert calls == [1] and start.end_state is not None
+    assert start.objective == search.INFEASIBLE * 2
+
+
 def test_chunked_population_gives_the_same_result(tmp_path):
     from tcoaster.optimize import search
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 import contextlib
 import functools
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Iterator, Sequence
 
 import numpy as np
@@ -155,6 +155,26 @@ class TrackTable:
     def curvature_norm(self) -> np.ndarray:
         """Curvature magnitude (1/m), ``[K, S]``."""
         return np.linalg.norm(self.curvature, axis=-1)
+
+    def select(self, indices) -> "TrackTable":
+        """The table of the tracks ``indices`` (in that order): every array taken along its
+        batch axis (copies; the same values bit for bit as a table built of those tracks,
+        padded to this table's sample and segment counts).
+
+        Parameters
+        ----------
+        indices : sequence of int
+            Tracks of this table, ``0 <= i < n_tracks``.
+        """
+        idx = np.asarray(indices, dtype=np.int64).reshape(-1)
+        if idx.size and (idx.min() < 0 or idx.max() >= self.n_tracks):
+            raise IndexError(f"select: track indices must lie in 0..{self.n_tracks - 1}")
+        out = {}
+        for f in fields(self):
+            value = getattr(self, f.name)
+            out[f.name] = value[idx] if isinstance(value, np.ndarray) else value
+        out["tracks"] = tuple(self.tracks[i] for i in idx)
+        return TrackTable(**out)
 
     def nbytes(self) -> int:
         """Memory held by the per-sample arrays (bytes)."""

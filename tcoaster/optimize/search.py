@@ -8,10 +8,11 @@ and ridden by one :func:`~tcoaster.simulate` call (one train per track), and the
 computed in NumPy. When the batch's tables would exceed ``max_batch_bytes`` the population is
 split into chunks of equal size, each still one build and one simulate.
 
-Feasibility: a candidate the editor refuses (below ground), whose ride does not end as the
-start track's ride ends (or as ``end_state`` says), or that fails the screening checks of
-:func:`screen` gets the objective ``INFEASIBLE * (1 + number of failed checks)``, larger than
-any feasible one (feasible objectives are capped just below ``INFEASIBLE``). The returned
+Feasibility: a candidate that fails the screening checks of :func:`screen` gets the objective
+``INFEASIBLE * (1 + number of failed checks)`` and is not ridden; one the editor refuses
+(below ground), or whose ride does not end as the start track's ride ends (or as
+``end_state`` says), gets ``INFEASIBLE * 2``; all larger than any feasible objective
+(feasible objectives are capped just below ``INFEASIBLE``). The returned
 track passes the full :func:`tcoaster.track.validate.validate`: the best candidates are kept
 and checked in order at the end.
 """
@@ -402,10 +403,11 @@ def chunk_size(spec: OptimizeSpec, max_batch_bytes: int = MAX_BATCH_BYTES) -> in
 
 def evaluate(spec: OptimizeSpec, offsets: list[np.ndarray], expected_end: str | None,
              timing: Timing, max_batch_bytes: int = MAX_BATCH_BYTES,
-             intersections: IntersectionScreen | None = None, cluster=None
-             ) -> list[Evaluation]:
-    """Evaluate candidates: build each, screen, ride all feasible ones as one batch per chunk
-    (on the workers of a started ``cluster``, one chunk per worker at least, when given)."""
+             intersections: IntersectionScreen | None = None, cluster=None,
+             ride_all: bool = False) -> list[Evaluation]:
+    """Evaluate candidates: build each, screen, ride the ones that pass (every one with
+    ``ride_all``) as one batch per chunk (on the workers of a started ``cluster``, one chunk
+    per worker at least, when given)."""
     t0 = time.perf_counter()
     out: list[Evaluation] = []
     built: list[tuple[int, Track]] = []
@@ -428,7 +430,8 @@ def evaluate(spec: OptimizeSpec, offsets: list[np.ndarray], expected_end: str | 
                 setattr(timing, key, getattr(timing, key) + value)
         return out
     for c0 in range(0, len(built), size):
-        _evaluate_chunk(spec, built[c0:c0 + size], out, expected_end, timing, intersections)
+        _evaluate_chunk(spec, built[c0:c0 + size], out, expected_end, timing, intersections,
+                        ride_all)
     return out
 
 
@@ -445,22 +448,32 @@ def evaluate_chunk(spec: OptimizeSpec, expected_end: str | None,
 
 def _evaluate_chunk(spec: OptimizeSpec, chunk: list[tuple[int, Track]], out: list,
                     expected_end: str | None, timing: Timing,
-                    intersections: IntersectionScreen | None) -> None:
+                    intersections: IntersectionScreen | None, ride_all: bool = False) -> None:
     t0 = time.perf_counter()
     tracks = [t for _, t in chunk]
     table = build_table(tracks, ds=spec.params.ds)
     t1 = time.perf_counter()
     fails = screen(tracks, table, intersections)
     t_screen = time.perf_counter()
-    results = simulate(table, spec.train, spec.params, trace=_needs_trace(spec))
+    # only the candidates that pass the screening are ridden (all with ride_all: the start
+    # track, whose end state the candidates must match): the others are infeasible whatever
+    # their ride (INFEASIBLE * (1 + failed checks))
+    ridden = np.arange(len(chunk)) if ride_all else np.flatnonzero(fails == 0)
+    sim_table = table if len(ridden) == len(chunk) else table.select(ridden)
+    results = simulate(sim_table, spec.train, spec.params, trace=_needs_trace(spec)) \
+        if len(ridden) else None
     t2 = time.perf_counter()
+    row = np.full(len(chunk), -1)
+    row[ridden] = np.arange(len(ridden))
     for k, (i, track) in enumerate(chunk):
-        end = END_STATES[int(results.end_state[k])]
-        bad = int(fails[k]) + int(expected_end is not None and end != expected_end)
+        r = int(row[k])
+        end = END_STATES[int(results.end_state[r])] if r >= 0 else None
+        bad = int(fails[k]) + int(end is not None and expected_end is not None
+                                  and end != expected_end)
         if bad:
             out[i] = Evaluation(track, INFEASIBLE * (1 + bad), None, end)
             continue
-        values = goal_values(spec, table, results, k, k)
+        values = goal_values(spec, sim_table, results, r, r)
         out[i] = Evaluation(track, objective(spec, values), values, end)
     t3 = time.perf_counter()
     timing.geometry += t1 - t0
@@ -531,7 +544,7 @@ def optimize(spec: OptimizeSpec, *, progress: bool = False,
     t_start = time.perf_counter()
     x0 = unit_start(spec)
     start_eval = evaluate(spec, [offsets_of(spec, x0)], spec.end_state, timing,
-                          max_batch_bytes)[0]
+                          max_batch_bytes, ride_all=True)[0]
     intersections = IntersectionScreen(spec)
     expected_end = spec.end_state or start_eval.end_state
     elite: list = []
