@@ -379,7 +379,10 @@ def test_optimize_is_deterministic_and_writes_its_outputs(tmp_path, capsys):
         summary = json.loads(capsys.readouterr().out)
         outs.append((out.read_bytes(), summary["objective"], summary["offsets"]))
         rows = log.read_text().splitlines()
-        assert rows[0] == "generation,best,median,sigma,evaluations,seconds" and len(rows) == 4
+        assert rows[0] == "generation,best,median,sigma,evaluations,seconds,feasible"
+        assert len(rows) == 4
+        feasible = [int(r.split(",")[-1]) for r in rows[1:]]
+        assert all(0 <= f <= 8 for f in feasible) and max(feasible) > 0
     assert outs[0] == outs[1]
     import cv2
 

@@ -159,7 +159,8 @@ def register(sub, add_arch: Callable[[argparse.ArgumentParser], None]) -> None:
     p.add_argument("-o", "--output", required=True, metavar="OUT.coaster",
                    help="the best track (written atomically)")
     p.add_argument("--log", default=None, metavar="gens.csv",
-                   help="per generation: generation, best, median, sigma, evaluations, seconds")
+                   help="per generation: generation, best, median, sigma, evaluations, seconds, "
+                        "feasible")
     p.add_argument("--plot", default=None, metavar="conv.png", help="objective per generation")
     p.add_argument("--report", default=None, metavar="before_after.png",
                    help="vertical and lateral g against arc length, start vs result")

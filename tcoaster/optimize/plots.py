@@ -75,16 +75,16 @@ def plot_before_after(path: str, start: Track, result: Track, train: Train,
 
 def write_log(path: str, log: list[dict]) -> None:
     """The per-generation log as CSV (``generation, best, median, sigma, evaluations,
-    seconds``), atomically."""
+    seconds, feasible``), atomically."""
     import csv
 
     with atomic_open(path, "w", newline="") as fh:
         w = csv.writer(fh)
-        cols = ("generation", "best", "median", "sigma", "evaluations", "seconds")
+        cols = ("generation", "best", "median", "sigma", "evaluations", "seconds", "feasible")
         w.writerow(cols)
         for r in log:
             w.writerow([r["generation"]] + [f"{r[c]:.9g}" for c in cols[1:4]]
-                       + [r["evaluations"], f"{r['seconds']:.3f}"])
+                       + [r["evaluations"], f"{r['seconds']:.3f}", r["feasible"]])
 
 
 __all__ = ["plot_before_after", "plot_convergence", "ride_profile", "write_log"]

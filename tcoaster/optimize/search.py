@@ -66,7 +66,7 @@ class OptimizeResult:
     (``name``, ``quantity``, ``segments``, ``target``/``min``/``max``, ``start``, ``final``);
     ``offsets`` the best free-variable values (offsets from the start, m or degrees); ``log``
     one dict per generation (``generation``, ``best``, ``median``, ``sigma``, ``evaluations``,
-    ``seconds``); ``timing`` seconds per stage; ``interrupted`` whether Ctrl-C stopped it.
+    ``seconds``, ``feasible``: the generation's feasible candidates); ``timing`` seconds per stage; ``interrupted`` whether Ctrl-C stopped it.
     """
 
     track: Track | None
@@ -579,7 +579,9 @@ def optimize(spec: OptimizeSpec, *, progress: bool = False,
             row = {"generation": generation, "best": best_value,
                    "median": float(np.median(values)), "sigma": float(es.sigma),
                    "evaluations": evaluations,
-                   "seconds": time.perf_counter() - t_start}
+                   "seconds": time.perf_counter() - t_start,
+                   "feasible": sum(e.values is not None and e.objective < INFEASIBLE
+                                   for e in evals)}
             log.append(row)
             if on_generation is not None:
                 on_generation(row)
