@@ -28,7 +28,7 @@ import numpy as np
 
 from ..errors import TcoasterError
 from ..geometry.table import BYTES_PER_SAMPLE, build_table
-from ..physics.simulation import END_STATES, simulate
+from ..physics.simulation import END_STATES, seats_worst, simulate
 from ..track import editor
 from ..track.model import Track
 from ..track.validate import (DEFAULT_CLEARANCE_M, DEFAULT_MAX_CLOSING_MISMATCH_DEG,
@@ -66,7 +66,8 @@ class OptimizeResult:
     (``name``, ``quantity``, ``segments``, ``target``/``min``/``max``, ``start``, ``final``);
     ``offsets`` the best free-variable values (offsets from the start, m or degrees); ``log``
     one dict per generation (``generation``, ``best``, ``median``, ``sigma``, ``evaluations``,
-    ``seconds``, ``feasible``: the generation's feasible candidates); ``timing`` seconds per stage; ``interrupted`` whether Ctrl-C stopped it.
+    ``seconds``, ``feasible``: the generation's feasible candidates); ``timing`` seconds per
+    stage; ``interrupted`` whether Ctrl-C stopped it.
     """
 
     track: Track | None
@@ -338,25 +339,12 @@ def _segment_value(goal: Goal, g, dt_row: float) -> float:
     return float(((np.where(on, g.vert, 1.0) < 0.0).any(axis=1)).sum() * dt_row)
 
 
-def _seat_value(quantity: str, seats: np.ndarray) -> float:
-    """A ``seat_*`` quantity (``simulate --json``'s ``seats_worst``) from one variant's
-    ``Results.seats[i_v]`` (``[n_seats, 7]``, ``SEAT_KEYS``)."""
-    with np.errstate(invalid="ignore"):
-        if quantity == "seat_max_g_vert":
-            return float(np.max(seats[:, 0]))
-        if quantity == "seat_min_g_vert":
-            return float(np.min(seats[:, 1]))
-        if quantity == "seat_max_abs_g_lat":
-            return float(np.max(np.abs(seats[:, 2:4])))
-        return float(np.max(np.abs(seats[:, 4:6])))  # seat_max_abs_g_long
-
-
 def goal_values(spec: OptimizeSpec, table, results, k: int, i_v: int) -> list[float]:
     """Each goal's value for track ``k`` of ``table`` ridden as variant ``i_v``."""
     out, g, terms = [], None, None
     for goal in spec.goals:
-        if goal.quantity.startswith("seat_"):
-            out.append(_seat_value(goal.quantity, results.seats[i_v]))
+        if goal.quantity.startswith("seat_"):  # simulate --json's seats_worst
+            out.append(seats_worst(results.seats[i_v])[goal.quantity[len("seat_"):]])
             continue
         if goal.segments is None:
             out.append(float(getattr(results, goal.quantity)[i_v]))

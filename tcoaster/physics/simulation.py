@@ -278,6 +278,17 @@ class Variants:
         return sizes.pop() if sizes else None
 
 
+def seats_worst(seats: np.ndarray) -> dict[str, float]:
+    """The worst over every seat of one variant's ``Results.seats[i]`` (``[n_seats, 7]``,
+    :data:`SEAT_KEYS`): ``max_g_vert``, ``min_g_vert``, ``max_abs_g_lat``, ``max_abs_g_long``
+    (g; NaN where no seat has a value)."""
+    with np.errstate(invalid="ignore"):
+        return {"max_g_vert": float(np.max(seats[:, 0])),
+                "min_g_vert": float(np.min(seats[:, 1])),
+                "max_abs_g_lat": float(np.max(np.abs(seats[:, 2:4]))),
+                "max_abs_g_long": float(np.max(np.abs(seats[:, 4:6])))}
+
+
 @dataclass
 class Results:
     """Per-variant summaries, arrays of shape ``[n_variants]``.
@@ -352,10 +363,7 @@ class Results:
         a = self.seats[i]
         rows = [{"left": left, "up": up, **{k: num(a[j, q]) for q, k in enumerate(SEAT_KEYS)}}
                 for j, (left, up) in enumerate(self.seat_positions)]
-        with np.errstate(invalid="ignore"):
-            worst = {"max_g_vert": num(np.max(a[:, 0])), "min_g_vert": num(np.min(a[:, 1])),
-                     "max_abs_g_lat": num(np.max(np.abs(a[:, 2:4]))),
-                     "max_abs_g_long": num(np.max(np.abs(a[:, 4:6])))}
+        worst = {k: num(v) for k, v in seats_worst(a).items()}
         return {"seats": rows, "seats_worst": worst}
 
     def columns(self) -> dict[str, np.ndarray]:
