@@ -167,6 +167,19 @@ def _check_accepted(track, report: Report, label: str) -> None:
             report.fail(f"{label}: accepted roll {seg.roll_deg}")
 
 
+def _load_or_refuse(load, refusal: type, prefix: str, report: Report, label: str):
+    """``load()``, or None when it refuses as it must: with a one-line ``refusal`` whose text
+    starts with ``prefix`` (the input's name); anything else is a failure of ``label``."""
+    try:
+        return load()
+    except refusal as err:
+        if "\n" in str(err) or not str(err).startswith(prefix):
+            report.fail(f"{label}: malformed message {str(err)!r}")
+    except Exception as err:  # noqa: BLE001  (what the campaign looks for)
+        report.fail(f"{label}: {type(err).__name__}: {err}")
+    return None
+
+
 def fuzz_reader(rng: random.Random, n: int, report: Report) -> list[bytes]:
     """Mutate ``n`` files through ``parse_track``; return the accepted ones."""
     from tcoaster.errors import TrackFormatError
@@ -177,14 +190,9 @@ def fuzz_reader(rng: random.Random, n: int, report: Report) -> list[bytes]:
     for k in range(n):
         data = mutate(rng, rng.choice(seeds))
         report.files += 1
-        try:
-            track = read_track_stream(io.BytesIO(data), f"fuzz{k}.coaster")
-        except TrackFormatError as err:
-            if "\n" in str(err) or not str(err).startswith(f"fuzz{k}.coaster:"):
-                report.fail(f"reader fuzz{k}: malformed message {str(err)!r}")
-            continue
-        except Exception as err:  # noqa: BLE001  (what the campaign looks for)
-            report.fail(f"reader fuzz{k}: {type(err).__name__}: {err}")
+        track = _load_or_refuse(lambda: read_track_stream(io.BytesIO(data), f"fuzz{k}.coaster"),
+                                TrackFormatError, f"fuzz{k}.coaster:", report, f"reader fuzz{k}")
+        if track is None:
             continue
         report.accepted += 1
         _check_accepted(track, report, f"reader fuzz{k}")
@@ -429,15 +437,9 @@ def fuzz_specs(rng: random.Random, n: int, report: Report, directory: Path) -> N
         path = directory / f"spec_{k}.toml"
         path.write_text(mutate_spec(rng), encoding="utf-8")
         report.specs += 1
-        try:
-            spec = load_spec(path)
-        except TcoasterError as err:
-            text = str(err)
-            if "\n" in text or not text.startswith(str(path)):
-                report.fail(f"spec_{k}: malformed message {text!r}")
-            continue
-        except Exception as err:  # noqa: BLE001  (what the campaign looks for)
-            report.fail(f"spec_{k}: {type(err).__name__}: {err}")
+        spec = _load_or_refuse(lambda: load_spec(path), TcoasterError, str(path), report,
+                               f"spec_{k}")
+        if spec is None:
             continue
         report.specs_accepted += 1
         numbers = [spec.sigma, spec.params.initial_speed, spec.params.dt,
